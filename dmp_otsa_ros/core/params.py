@@ -1,0 +1,216 @@
+"""Planner parameters: the one source of names, defaults, ranges and descriptions.
+
+Defaults are the paper's Table I (DMP side) and Section IV-B (the demonstration).
+``config/planner.yaml`` repeats them for ROS users; a test keeps the two equal.
+The ROS parameter descriptors are built from :data:`PLANNER_PARAM_SPECS`, so a
+range is written once, here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Sequence
+
+__all__ = [
+    'ParamSpec',
+    'PLANNER_PARAM_SPECS',
+    'PlannerParams',
+    'check_finite_vector',
+    'check_number',
+]
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """Name, default, closed range and meaning of one parameter.
+
+    ``kind`` is ``'float'``, ``'int'``, ``'choice'`` or ``'vector3'``. For
+    ``'choice'`` the allowed values are ``choices``; for ``'vector3'`` the range
+    bounds every component.
+    """
+
+    name: str
+    default: Any
+    kind: str
+    description: str
+    low: float | None = None
+    high: float | None = None
+    choices: tuple[str, ...] = ()
+    unit: str = ''
+
+    def range_text(self) -> str:
+        if self.kind == 'choice':
+            return 'one of ' + ', '.join(repr(c) for c in self.choices)
+        text = f'[{self.low:g}, {self.high:g}]'
+        if self.kind == 'vector3':
+            text = f'3 finite numbers, each in {text}'
+        return text
+
+    def validate(self, value: Any) -> Any:
+        """Return ``value`` normalised to the spec's type, or raise ValueError."""
+        if self.kind == 'choice':
+            if not isinstance(value, str) or value.lower() not in self.choices:
+                raise ValueError(
+                    f'parameter {self.name!r} = {value!r} is invalid: allowed {self.range_text()}')
+            return value.lower()
+        if self.kind == 'vector3':
+            return check_finite_vector(self.name, value, self.low, self.high)
+        if self.kind == 'int':
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not float(value).is_integer():
+                raise ValueError(
+                    f'parameter {self.name!r} = {value!r} is invalid: allowed an integer in '
+                    f'{self.range_text()}')
+            value = int(value)
+        return check_number(self.name, value, self.low, self.high,
+                            integer=self.kind == 'int')
+
+
+def check_number(name: str, value: Any, low: float, high: float, integer: bool = False):
+    """Check ``low <= value <= high`` and finiteness; raise a ValueError naming all three."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f'parameter {name!r} = {value!r} is invalid: allowed a number in '
+                         f'[{low:g}, {high:g}]')
+    if not math.isfinite(value) or not (low <= value <= high):
+        raise ValueError(f'parameter {name!r} = {value!r} is out of range: allowed '
+                         f'[{low:g}, {high:g}]')
+    return int(value) if integer else float(value)
+
+
+def check_finite_vector(name: str, value: Any, low: float | None = None,
+                        high: float | None = None) -> tuple[float, float, float]:
+    """Return ``value`` as a 3-tuple of floats; raise ValueError naming ``name`` if not."""
+    try:
+        items = [float(v) for v in value]
+    except (TypeError, ValueError):
+        raise ValueError(f'{name} = {value!r} is invalid: expected 3 finite numbers') from None
+    if len(items) != 3 or not all(math.isfinite(v) for v in items):
+        raise ValueError(f'{name} = {value!r} is invalid: expected 3 finite numbers')
+    if low is not None and not all(low <= v <= high for v in items):
+        raise ValueError(f'{name} = {value!r} is out of range: allowed each in '
+                         f'[{low:g}, {high:g}]')
+    return tuple(items)
+
+
+_SPECS: Sequence[ParamSpec] = (
+    ParamSpec('alpha_y', 25.0, 'float', 'DMP spring gain alpha_y (eq. 1, 17)', 0.01, 1000.0),
+    ParamSpec('beta_y', 6.25, 'float',
+              'DMP damping ratio term beta_y; alpha_y = 4 beta_y is critically damped',
+              0.001, 1000.0),
+    ParamSpec('alpha_x', 4.6052, 'float',
+              'canonical system decay alpha_x (eq. 3, 20); ln(100) puts s = 0.01 at t = tau',
+              0.01, 100.0),
+    ParamSpec('n_basis', 300, 'int', 'number N of Gaussian basis functions (eq. 4-5)', 2, 2000),
+    ParamSpec('kappa_tau', 10.0, 'float',
+              'rate kappa_tau at which tau follows tau_g (eq. 21)', 0.01, 1000.0, unit='1/s'),
+    ParamSpec('k_c', 150.0, 'float',
+              'error gain k_c of the OTSA law: tau_g += k_c e_t^2 (eq. 22)', 0.0, 10000.0,
+              unit='s/m^2'),
+    ParamSpec('alpha_e', 0.98, 'float',
+              'low-pass factor alpha_e of the tracking error, per 1/rate_hz step (eq. 23)',
+              0.0, 0.9999),
+    ParamSpec('tau_g_max', 8.0, 'float',
+              'upper bound on the goal distance ||g - y0|| used by the distance term of '
+              'tau_g (eq. 16, 22)', 0.001, 1000.0, unit='m'),
+    ParamSpec('tau_g_min', 1.732, 'float',
+              'lower bound on the goal distance ||g - y0|| used by the distance term of '
+              'tau_g (eq. 16, 22)', 0.001, 1000.0, unit='m'),
+    ParamSpec('rate_hz', 100.0, 'float', 'planner integration and setpoint rate', 1.0, 1000.0,
+              unit='Hz'),
+    ParamSpec('s_end', 0.01, 'float', 'the maneuver ends when the phase s falls to s_end',
+              1e-6, 0.999),
+    ParamSpec('mode', 'otsa', 'choice',
+              "'otsa': DMP-OTSA; 'noa': the baseline without error adaptation",
+              choices=('otsa', 'noa')),
+    ParamSpec('demo_start', (0.0, 0.0, 0.0), 'vector3',
+              'start y0_d of the prescribed demonstration (Section IV-B)', -1000.0, 1000.0,
+              unit='m'),
+    ParamSpec('demo_goal', (1.0, 1.0, 1.0), 'vector3',
+              'goal g_d of the prescribed demonstration (Section IV-B)', -1000.0, 1000.0,
+              unit='m'),
+    ParamSpec('demo_duration', 4.83, 'float', 'duration T = tau_d of the demonstration',
+              0.01, 1000.0, unit='s'),
+    ParamSpec('demo_tm_ratio', 0.5, 'float',
+              'T_m / T: when x and y of the demonstration arrive (eq. 24-25)', 0.001, 0.999),
+    ParamSpec('demo_ts_ratio', 0.1, 'float',
+              'T_s / T: when z of the demonstration starts (eq. 26)', 0.0, 0.998),
+    ParamSpec('tau_max', 60.0, 'float',
+              'ceiling: a tau above this ends the maneuver with outcome CEILING', 0.1, 1.0e5,
+              unit='s'),
+    ParamSpec('duration_max', 120.0, 'float',
+              'ceiling: a maneuver longer than this ends with outcome CEILING', 0.1, 1.0e5,
+              unit='s'),
+)
+
+PLANNER_PARAM_SPECS: Mapping[str, ParamSpec] = {spec.name: spec for spec in _SPECS}
+
+
+def _default(name: str):
+    return field(default=PLANNER_PARAM_SPECS[name].default)
+
+
+@dataclass(frozen=True)
+class PlannerParams:
+    """Validated planner parameters (paper Table I defaults).
+
+    Every field is checked against :data:`PLANNER_PARAM_SPECS` on construction;
+    cross-field rules: ``tau_g_min <= tau_g_max``, ``demo_ts_ratio <
+    demo_tm_ratio`` (the paper's T > T_m > T_s), ``demo_goal != demo_start``.
+    """
+
+    alpha_y: float = _default('alpha_y')
+    beta_y: float = _default('beta_y')
+    alpha_x: float = _default('alpha_x')
+    n_basis: int = _default('n_basis')
+    kappa_tau: float = _default('kappa_tau')
+    k_c: float = _default('k_c')
+    alpha_e: float = _default('alpha_e')
+    tau_g_max: float = _default('tau_g_max')
+    tau_g_min: float = _default('tau_g_min')
+    rate_hz: float = _default('rate_hz')
+    s_end: float = _default('s_end')
+    mode: str = _default('mode')
+    demo_start: tuple = _default('demo_start')
+    demo_goal: tuple = _default('demo_goal')
+    demo_duration: float = _default('demo_duration')
+    demo_tm_ratio: float = _default('demo_tm_ratio')
+    demo_ts_ratio: float = _default('demo_ts_ratio')
+    tau_max: float = _default('tau_max')
+    duration_max: float = _default('duration_max')
+
+    def __post_init__(self):
+        for spec in _SPECS:
+            object.__setattr__(self, spec.name, spec.validate(getattr(self, spec.name)))
+        if self.tau_g_min > self.tau_g_max:
+            raise ValueError(f'parameter tau_g_min = {self.tau_g_min!r} is out of range: '
+                             f'allowed at most tau_g_max = {self.tau_g_max!r}')
+        if self.demo_ts_ratio >= self.demo_tm_ratio:
+            raise ValueError(f'parameter demo_ts_ratio = {self.demo_ts_ratio!r} is out of range:'
+                             f' allowed below demo_tm_ratio = {self.demo_tm_ratio!r} '
+                             '(the paper needs T > T_m > T_s)')
+        if self.demo_goal == self.demo_start:
+            raise ValueError(f'parameter demo_goal = {self.demo_goal!r} is invalid: '
+                             'it must differ from demo_start')
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]) -> 'PlannerParams':
+        """Build from a mapping (a YAML dict); unknown names raise ValueError."""
+        unknown = sorted(set(values) - set(PLANNER_PARAM_SPECS))
+        if unknown:
+            raise ValueError(f'unknown planner parameter(s) {unknown}; known: '
+                             f'{sorted(PLANNER_PARAM_SPECS)}')
+        return cls(**dict(values))
+
+    def replace(self, **changes) -> 'PlannerParams':
+        """Return a validated copy with ``changes`` applied."""
+        return dataclasses.replace(self, **changes)
+
+    def as_dict(self) -> dict:
+        """Plain dict with lists for vectors (as in a ROS parameter file)."""
+        out = dataclasses.asdict(self)
+        for spec in _SPECS:
+            if spec.kind == 'vector3':
+                out[spec.name] = list(out[spec.name])
+        return out

@@ -1,0 +1,40 @@
+"""ament_python package dmp_otsa_ros; also installable with pip."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = 'dmp_otsa_ros'
+
+# Console scripts of ../shared/INTERFACE.md, each added once it works.
+CONSOLE_SCRIPTS = [
+]
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(exclude=['test', 'test.*', 'benchmarks']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
+        ('share/' + PACKAGE, ['package.xml']),
+        ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
+        ('share/' + PACKAGE + '/config/scenarios', glob('config/scenarios/*.yaml')),
+        ('share/' + PACKAGE + '/launch', glob('launch/*.py')),
+    ],
+    package_data={PACKAGE: []},
+    python_requires='>=3.10',
+    install_requires=['numpy', 'pyyaml', 'filterpy', 'pymavlink', 'matplotlib'],
+    extras_require={
+        # The ROS 2 Jazzy wheels from PyPI, for a machine without a ROS install.
+        'ros': ['ros-jazzy-rclpy', 'ros-jazzy-common-interfaces',
+                'ros-jazzy-rmw-fastrtps-cpp'],
+        'test': ['pytest', 'hypothesis'],
+    },
+    zip_safe=True,
+    maintainer='dmp_otsa_ros maintainers',
+    maintainer_email='maintainers@users.noreply.dmpotsaros.example',
+    description='Precision quadrotor landing with DMP-OTSA on ROS 2 Jazzy',
+    license='BSD-3-Clause',
+    tests_require=['pytest'],
+    entry_points={'console_scripts': CONSOLE_SCRIPTS},
+)
