@@ -56,7 +56,7 @@ class ParamSpec:
                     f'parameter {self.name!r} = {value!r} is invalid: allowed {self.range_text()}')
             return value.lower()
         if self.kind == 'vector3':
-            return check_finite_vector(self.name, value, self.low, self.high)
+            return check_finite_vector(f'parameter {self.name!r}', value, self.low, self.high)
         if self.kind == 'int':
             if isinstance(value, bool) or not isinstance(value, (int, float)) \
                     or not float(value).is_integer():
@@ -135,13 +135,16 @@ _SPECS: Sequence[ParamSpec] = (
     ParamSpec('demo_tm_ratio', 0.5, 'float',
               'T_m / T: when x and y of the demonstration arrive (eq. 24-25)', 0.001, 0.999),
     ParamSpec('demo_ts_ratio', 0.1, 'float',
-              'T_s / T: when z of the demonstration starts (eq. 26)', 0.0, 0.998),
+              'T_s / T: when z of the demonstration starts (eq. 26)', 0.001, 0.998),
     ParamSpec('tau_max', 60.0, 'float',
               'ceiling: a tau above this ends the maneuver with outcome CEILING', 0.1, 1.0e5,
               unit='s'),
     ParamSpec('duration_max', 120.0, 'float',
               'ceiling: a maneuver longer than this ends with outcome CEILING', 0.1, 1.0e5,
               unit='s'),
+    ParamSpec('yaw_mode', 'hold', 'choice',
+              "'hold': keep the yaw of the start; 'pad': turn smoothly to the pad's heading",
+              choices=('hold', 'pad')),
 )
 
 PLANNER_PARAM_SPECS: Mapping[str, ParamSpec] = {spec.name: spec for spec in _SPECS}
@@ -179,6 +182,7 @@ class PlannerParams:
     demo_ts_ratio: float = _default('demo_ts_ratio')
     tau_max: float = _default('tau_max')
     duration_max: float = _default('duration_max')
+    yaw_mode: str = _default('yaw_mode')
 
     def __post_init__(self):
         for spec in _SPECS:

@@ -1,0 +1,204 @@
+"""The landing maneuver: a DMP-OTSA (or DMP-NOA) planner stepped with explicit dt.
+
+:class:`LandingPlanner` learns the forcing term once from the paper's prescribed
+landing (Section III-B, IV-B) and then, every step, takes the measured vehicle
+position and the goal's position and velocity and returns the position, velocity,
+acceleration and yaw setpoints (ENU, SI units).
+
+One step of length ``dt`` (split into sub-steps of at most ``1 / rate_hz``, so a
+late tick integrates the real elapsed time accurately) does, in this order:
+
+1. the tracking error ``|y_s - y|`` between the measured position and the
+   reference ``y`` the vehicle was asked to track, filtered by eq. 23;
+2. ``tau_g`` by eq. 22 (eq. 16 for NOA) and ``tau`` by eq. 21;
+3. the transformation system eq. 17 with the new tau (semi-implicit Euler: the
+   new ``z`` moves ``y``), then the phase by eq. 20, exactly over the sub-step.
+
+The velocity setpoint is ``z / tau`` and the acceleration setpoint is the change
+of that velocity over the step divided by dt: the true time derivative of the
+velocity output, including the ``-z tau' / tau^2`` part when tau changes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+
+from .dmp import fit_forcing, moving_goal_tau_zdot
+from .frames import wrap_pi
+from .params import PlannerParams
+from .scaling import TemporalScaling
+from .trajectory import LandingTrajectory
+
+__all__ = ['Outcome', 'PlannerStep', 'LandingPlanner', 'MAX_DT']
+
+#: The longest step the planner integrates (s); a longer gap is a fault upstream.
+MAX_DT = 1.0
+
+
+class Outcome(str, Enum):
+    """How a maneuver stands."""
+
+    RUNNING = 'running'
+    DONE = 'done'          # the phase reached s_end
+    CEILING = 'ceiling'    # tau or the duration crossed its ceiling: abort
+
+
+@dataclass(frozen=True)
+class PlannerStep:
+    """What one :meth:`LandingPlanner.step` returns (ENU, SI)."""
+
+    position: np.ndarray      # (3,) m
+    velocity: np.ndarray      # (3,) m/s
+    acceleration: np.ndarray  # (3,) m/s^2
+    yaw: float                # rad, counter-clockwise from east
+    s: float                  # phase
+    tau: float                # temporal scaling (s)
+    tau_g: float              # its target (s)
+    error: float              # filtered tracking error e_t (m)
+    time: float               # since start (s)
+    outcome: Outcome
+
+
+def _vec3(name: str, value) -> list:
+    """``value`` as a list of 3 finite floats, or a ValueError naming ``name``."""
+    try:
+        items = value.tolist() if isinstance(value, np.ndarray) else list(value)
+        if len(items) != 3:
+            raise ValueError
+        a, b, c = float(items[0]), float(items[1]), float(items[2])
+    except (TypeError, ValueError):
+        raise ValueError(f'{name} = {value!r} is invalid: expected 3 finite numbers') from None
+    if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(c)):
+        raise ValueError(f'{name} = {value!r} is invalid: expected 3 finite numbers')
+    return [a, b, c]
+
+
+class LandingPlanner:
+    """DMP-OTSA landing planner (``mode='otsa'``) or the DMP-NOA baseline (``'noa'``).
+
+    Parameters
+    ----------
+    params : PlannerParams, optional
+        Table I defaults when omitted.
+    demonstration : tuple (positions (m, 3), dt), optional
+        Any demonstrated path to learn instead of the prescribed landing of
+        eq. 24-27; its duration ``(m - 1) dt`` is tau_d.
+    """
+
+    def __init__(self, params: PlannerParams | None = None, demonstration=None):
+        p = self.params = params if params is not None else PlannerParams()
+        if demonstration is None:
+            demo = LandingTrajectory.demonstration(p)
+            n = int(round(demo.duration * p.rate_hz)) + 1
+            dt_demo = demo.duration / (n - 1)
+            positions = demo.evaluate(np.arange(n) * dt_demo)[0]
+        else:
+            positions, dt_demo = demonstration
+            positions = np.asarray(positions, dtype=float)
+        self.forcing = fit_forcing(positions, dt_demo, p.n_basis, 'otsa', p.alpha_y, p.beta_y,
+                                   p.alpha_x)
+        self.tau_d = (len(positions) - 1) * dt_demo
+        demo_distance = float(np.linalg.norm(positions[-1] - positions[0]))
+        if demo_distance <= 0.0:
+            raise ValueError('the demonstration starts and ends at the same point')
+        self.scaling = TemporalScaling(self.tau_d, demo_distance, p.kappa_tau, p.k_c,
+                                       p.alpha_e, p.tau_g_min, p.tau_g_max, p.rate_hz,
+                                       error_adaptation=p.mode == 'otsa')
+        self._substep = 1.0 / p.rate_hz
+        self.outcome = None
+        self.running = False
+        self.s = self.tau = self.time = 0.0
+
+    # -- the maneuver ----------------------------------------------------------------
+
+    def start(self, y0, goal, goal_velocity=(0.0, 0.0, 0.0), yaw: float = 0.0) -> None:
+        """Begin a maneuver at ``y0`` towards ``goal`` (3-vectors, m); s = 1, z = 0."""
+        self._y0 = _vec3('y0', y0)
+        goal = _vec3('goal', goal)
+        _vec3('goal_velocity', goal_velocity)
+        if not math.isfinite(yaw):
+            raise ValueError(f'yaw = {yaw!r} is invalid: expected a finite angle (rad)')
+        self._y = list(self._y0)
+        self._z = [0.0, 0.0, 0.0]
+        self._v = [0.0, 0.0, 0.0]
+        self._yaw0 = float(yaw)
+        self.s = 1.0
+        self.time = 0.0
+        self.tau = self.scaling.reset(math.dist(goal, self._y0))
+        self.outcome = Outcome.RUNNING
+        self.running = True
+
+    @property
+    def tau_g(self) -> float:
+        return self.scaling.tau_g
+
+    @property
+    def error(self) -> float:
+        return self.scaling.error
+
+    @property
+    def reference(self) -> np.ndarray:
+        """The current position setpoint y (3,)."""
+        return np.array(self._y)
+
+    def step(self, dt: float, measured_position, goal, goal_velocity,
+             goal_yaw: float | None = None) -> PlannerStep:
+        """Advance the maneuver by ``dt`` seconds and return the setpoint.
+
+        ``measured_position`` is the vehicle's position y_s, ``goal`` and
+        ``goal_velocity`` the pad's (3-vectors, ENU); ``goal_yaw`` the pad's heading
+        (rad), used when ``yaw_mode == 'pad'``.
+        """
+        if self.outcome is None:
+            raise RuntimeError('step() before start(): no maneuver is running')
+        if not (isinstance(dt, (int, float)) and 0.0 < dt <= MAX_DT):
+            raise ValueError(f'dt = {dt!r} s is out of range: allowed (0, {MAX_DT}]')
+        ys = _vec3('measured_position', measured_position)
+        g = _vec3('goal', goal)
+        gd = _vec3('goal_velocity', goal_velocity)
+        p = self.params
+        alpha_y, beta_y, alpha_x = p.alpha_y, p.beta_y, p.alpha_x
+        y, z, y0 = self._y, self._z, self._y0
+        dg = [g[0] - y0[0], g[1] - y0[1], g[2] - y0[2]]
+        distance = math.hypot(dg[0], dg[1], dg[2])
+        rate = ((dg[0] * gd[0] + dg[1] * gd[1] + dg[2] * gd[2]) / distance
+                if distance > 1e-9 else 0.0)
+        n = max(1, math.ceil(dt / self._substep - 1e-9))
+        h = dt / n
+        s = self.s
+        for _ in range(n):
+            err = math.hypot(ys[0] - y[0], ys[1] - y[1], ys[2] - y[2])
+            tau = self.scaling.update(h, distance, rate, err)
+            f = self.forcing.at(s)
+            for i in range(3):
+                tzd = moving_goal_tau_zdot(y[i], z[i], g[i], gd[i], y0[i], f[i], s, tau,
+                                           alpha_y, beta_y)
+                z[i] += tzd / tau * h
+                y[i] += z[i] / tau * h
+            s *= math.exp(-alpha_x * h / tau)
+        self.s = s
+        self.tau = tau
+        self.time += dt
+        v_old = self._v
+        v = self._v = [z[0] / tau, z[1] / tau, z[2] / tau]
+        acc = [(v[0] - v_old[0]) / dt, (v[1] - v_old[1]) / dt, (v[2] - v_old[2]) / dt]
+        if self.outcome is Outcome.RUNNING:
+            if s <= p.s_end:
+                self.outcome = Outcome.DONE
+            elif tau > p.tau_max or self.time > p.duration_max:
+                self.outcome = Outcome.CEILING
+            self.running = self.outcome is Outcome.RUNNING
+        return PlannerStep(np.array(y), np.array(v), np.array(acc), self._yaw(goal_yaw), s,
+                           tau, self.scaling.tau_g, self.scaling.error, self.time,
+                           self.outcome)
+
+    def _yaw(self, goal_yaw) -> float:
+        """Hold the start yaw, or turn with the phase to the pad's heading."""
+        if self.params.yaw_mode != 'pad' or goal_yaw is None or not math.isfinite(goal_yaw):
+            return self._yaw0
+        progress = min(1.0, (1.0 - self.s) / (1.0 - self.params.s_end))
+        return wrap_pi(self._yaw0 + wrap_pi(goal_yaw - self._yaw0) * progress)
