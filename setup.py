@@ -8,6 +8,7 @@ PACKAGE = 'dmp_otsa_ros'
 
 # Console scripts of ../shared/INTERFACE.md, each added once it works.
 CONSOLE_SCRIPTS = [
+    'reproduce_paper = dmp_otsa_ros.cli.reproduce_paper:main',
 ]
 
 setup(

@@ -243,8 +243,7 @@ vec = st.tuples(coords, coords, st.floats(0.0, 3.0)).map(np.array)
 @given(start=vec, goal=vec, push=st.tuples(st.floats(-1, 1), st.floats(-1, 1),
                                            st.floats(-1, 1)).map(np.array),
        mode=st.sampled_from(['otsa', 'noa']))
-def test_property_lands_at_the_goal_finitely_for_any_start_goal_and_error(start, goal, push,
-                                                                           mode):
+def test_property_lands_finitely_for_any_start_goal_and_error(start, goal, push, mode):
     p = LandingPlanner(PlannerParams(mode=mode))
     hist = fly(p, start, goal, offset=lambda t: push if 1.0 < t < 2.0 else ZERO)
     last = hist[-1]
