@@ -8,6 +8,8 @@ PACKAGE = 'dmp_otsa_ros'
 
 # Console scripts of ../shared/INTERFACE.md, each added once it works.
 CONSOLE_SCRIPTS = [
+    'planner_node = dmp_otsa_ros.nodes.planner_node:main',
+    'goal_tracker_node = dmp_otsa_ros.nodes.goal_tracker_node:main',
     'reproduce_paper = dmp_otsa_ros.cli.reproduce_paper:main',
 ]
 
@@ -36,6 +38,5 @@ setup(
     maintainer_email='maintainers@users.noreply.dmpotsaros.example',
     description='Precision quadrotor landing with DMP-OTSA on ROS 2 Jazzy',
     license='BSD-3-Clause',
-    tests_require=['pytest'],
     entry_points={'console_scripts': CONSOLE_SCRIPTS},
 )

@@ -26,3 +26,14 @@ planner_node:
     tau_max: 60.0          # s, a larger tau ends the maneuver as CEILING (abort)
     duration_max: 120.0    # s, a longer maneuver ends as CEILING (abort)
     yaw_mode: "hold"       # "hold" the start yaw, or turn to the "pad" heading
+    # planner_node (the supervisor around the core; see README "planner_node")
+    trigger: "service"        # "service": start on planner/start; "radius": when the pad comes within trigger_radius
+    trigger_radius: 1.0       # m, horizontal pad-vehicle distance for trigger "radius"
+    vehicle_timeout: 0.3      # s without vehicle/odometry: data lost (abort while LANDING)
+    goal_timeout: 0.3         # s without goal/odometry: data lost (abort while LANDING)
+    max_goal_jump: 0.5        # m, a larger jump of the pad estimate aborts
+    hold: "position"          # on abort hold at the vehicle "position", or "above_pad"
+    hold_height: 1.0          # m above the pad for hold "above_pad"
+    hold_speed: 0.5           # m/s of the path to the above_pad hold
+    abort_on_mode_change: true  # abort when the autopilot leaves guided_mode (pilot take-over)
+    guided_mode: "GUIDED"     # the flight mode name that means "ours"

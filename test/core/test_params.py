@@ -33,6 +33,14 @@ def test_config_file_holds_the_same_defaults():
     assert PlannerParams.from_mapping({k: values[k] for k in PLANNER_PARAM_SPECS})
 
 
+def test_config_file_holds_the_supervisor_defaults_and_nothing_unknown():
+    from dmp_otsa_ros.core.supervisor import SUPERVISOR_PARAM_SPECS
+    values = yaml.safe_load(CONFIG.read_text())['planner_node']['ros__parameters']
+    for name, spec in SUPERVISOR_PARAM_SPECS.items():
+        assert values.get(name) == spec.default, name
+    assert set(values) <= set(PLANNER_PARAM_SPECS) | set(SUPERVISOR_PARAM_SPECS)
+
+
 def test_every_spec_default_is_inside_its_range():
     for spec in PLANNER_PARAM_SPECS.values():
         assert spec.validate(spec.default) is not None

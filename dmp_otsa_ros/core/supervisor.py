@@ -1,0 +1,458 @@
+"""The planner node's state machine, without ROS: when to land, when to stop, what to hold.
+
+:class:`Supervisor` owns a :class:`~dmp_otsa_ros.core.planner.LandingPlanner` and
+the latest vehicle and pad data; the node feeds it messages and calls
+:meth:`Supervisor.tick` at ``rate_hz`` with its clock's time. All times are
+float seconds on the node's clock; data are *fresh* while the time since their
+last arrival is within ``vehicle_timeout`` / ``goal_timeout``.
+
+States
+------
+``IDLE``
+    Not ready: vehicle odometry or the goal estimate has never arrived or is
+    not fresh. No setpoints are published.
+``WAITING``
+    Ready: both are fresh. No setpoints yet. The maneuver starts on
+    :meth:`Supervisor.start` (``planner/start``) or, with ``trigger == 'radius'``,
+    by itself when the pad's horizontal distance to the vehicle is within
+    ``trigger_radius`` (the paper's moving-goal runs, Section IV-C).
+``LANDING``
+    The DMP runs from the vehicle position at the start; every tick steps it by
+    the real elapsed time and publishes its setpoint (eq. 17-23).
+``DONE``
+    The phase reached ``s_end``. The final hold follows the pad: position =
+    the pad's (extrapolated to now), velocity = the pad's, acceleration 0, yaw
+    held. If the pad estimate (or the vehicle odometry) is lost, the hold
+    freezes at the last setpoint with zero velocity.
+``ABORTED``
+    Stopped by :meth:`Supervisor.abort` (``planner/abort``), stale or lost
+    vehicle or goal data, a pad estimate that jumps by more than
+    ``max_goal_jump``, the planner's CEILING outcome, a non-finite input, a
+    refused planner step, or the pilot taking over (the vehicle mode leaving
+    ``guided_mode``, or the MAVLink bridge reporting that it no longer forwards
+    the setpoints: ``vehicle/guided`` false). When a setpoint was being
+    published, it becomes a hold:
+    ``hold == 'position'``: the vehicle's position at the abort, velocity 0;
+    ``hold == 'above_pad'``: ``hold_height`` above the pad's last position,
+    reached from the vehicle's position on a minimum-jerk path (eq. 27) whose
+    peak speed is ``hold_speed`` -- never a jump. An abort while IDLE or WAITING
+    only disarms the trigger (nothing was commanded, nothing is published).
+
+Data count as lost when :meth:`tick` finds them older than the timeout on two
+consecutive ticks: an executor that stalls runs the overdue timer before the
+messages waiting in its queue, and one tick later those have been taken.
+
+DONE and ABORTED stay until :meth:`Supervisor.start` begins a new maneuver
+(from fresh data). The radius trigger fires only from WAITING; after DONE or
+ABORTED, :meth:`configure` with ``'trigger'`` among the changed names re-arms
+it (the state returns to IDLE).
+
+Parameter changes (:meth:`configure`) while LANDING are deferred to the next
+maneuver and applied as soon as it ends; otherwise they apply at once.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+from typing import Iterable, Mapping, Optional, Tuple
+
+import numpy as np
+
+from .params import ParamSpec, PlannerParams
+from .planner import LandingPlanner, Outcome
+from .trajectory import min_jerk
+
+__all__ = ['State', 'SUPERVISOR_PARAM_SPECS', 'SupervisorParams', 'Command', 'Tick',
+           'Supervisor']
+
+
+class State(str, Enum):
+    """The planner states of ../shared/INTERFACE.md (``planner/state``)."""
+
+    IDLE = 'IDLE'
+    WAITING = 'WAITING'
+    LANDING = 'LANDING'
+    DONE = 'DONE'
+    ABORTED = 'ABORTED'
+
+
+_SPECS = (
+    ParamSpec('trigger', 'service', 'choice',
+              "'service': start on planner/start only; 'radius': also start by itself when "
+              'the pad comes within trigger_radius (horizontally)', choices=('service', 'radius')),
+    ParamSpec('trigger_radius', 1.0, 'float',
+              "horizontal vehicle-pad distance that starts the maneuver when trigger = 'radius'",
+              0.01, 1000.0, unit='m'),
+    ParamSpec('vehicle_timeout', 0.3, 'float',
+              'vehicle/odometry older than this is stale (abort while landing)', 0.01, 60.0,
+              unit='s'),
+    ParamSpec('goal_timeout', 0.3, 'float',
+              'goal/odometry older than this is stale (abort while landing)', 0.01, 60.0,
+              unit='s'),
+    ParamSpec('max_goal_jump', 0.5, 'float',
+              'abort when the pad estimate jumps further than this from its extrapolation '
+              'while landing', 0.01, 1000.0, unit='m'),
+    ParamSpec('hold', 'position', 'choice',
+              "setpoint after an abort: 'position' = where the vehicle is; 'above_pad' = "
+              'hold_height above the pad', choices=('position', 'above_pad')),
+    ParamSpec('hold_height', 1.0, 'float', "height above the pad of the 'above_pad' hold",
+              0.0, 100.0, unit='m'),
+    ParamSpec('hold_speed', 0.5, 'float', "peak speed of the path to the 'above_pad' hold",
+              0.01, 10.0, unit='m/s'),
+    ParamSpec('abort_on_mode_change', True, 'bool',
+              'abort when vehicle/mode leaves guided_mode or vehicle/guided turns false while '
+              'landing (pilot take-over, link loss), and refuse to start then; false ignores '
+              'both topics'),
+    ParamSpec('guided_mode', 'GUIDED', 'string',
+              'the flight mode in which the planner may command the vehicle'),
+)
+
+#: name -> ParamSpec of the supervisor's own parameters (planner_node declares them).
+SUPERVISOR_PARAM_SPECS: Mapping[str, ParamSpec] = {spec.name: spec for spec in _SPECS}
+
+
+@dataclass(frozen=True)
+class SupervisorParams:
+    """Validated supervisor parameters (see :data:`SUPERVISOR_PARAM_SPECS`)."""
+
+    trigger: str = 'service'
+    trigger_radius: float = 1.0
+    vehicle_timeout: float = 0.3
+    goal_timeout: float = 0.3
+    max_goal_jump: float = 0.5
+    hold: str = 'position'
+    hold_height: float = 1.0
+    hold_speed: float = 0.5
+    abort_on_mode_change: bool = True
+    guided_mode: str = 'GUIDED'
+
+    def __post_init__(self):
+        for spec in _SPECS:
+            value = getattr(self, spec.name)
+            if spec.kind == 'bool':
+                if not isinstance(value, bool):
+                    raise ValueError(f'parameter {spec.name!r} = {value!r} is invalid: '
+                                     'allowed true or false')
+            elif spec.kind == 'string':
+                if not isinstance(value, str) or not value.strip():
+                    raise ValueError(f'parameter {spec.name!r} = {value!r} is invalid: '
+                                     'allowed a non-empty string')
+                value = value.strip().upper()
+            else:
+                value = spec.validate(value)
+            object.__setattr__(self, spec.name, value)
+
+    @classmethod
+    def from_mapping(cls, values: Mapping) -> 'SupervisorParams':
+        """Build from ``{name: value}``, ignoring names that are not the supervisor's."""
+        return cls(**{k: v for k, v in values.items() if k in SUPERVISOR_PARAM_SPECS})
+
+
+@dataclass(frozen=True)
+class Command:
+    """A setpoint to publish (ENU, SI): position m, velocity m/s, acceleration m/s^2, yaw rad."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    yaw: float
+
+
+@dataclass(frozen=True)
+class Tick:
+    """What one :meth:`Supervisor.tick` decided."""
+
+    state: State
+    command: Optional[Command]   # None: publish no setpoint
+    s: Optional[float]           # phase, while LANDING
+    tau: Optional[float]         # tau (s), while LANDING
+    events: Tuple[str, ...]      # transitions and notes, for the log
+
+
+_ZERO = np.zeros(3)
+
+
+class _Hold:
+    """A static hold, or a minimum-jerk path from ``start`` to ``target`` then a hold."""
+
+    def __init__(self, t0: float, start, target, yaw: float, speed: float):
+        self.t0, self.yaw = t0, yaw
+        self.start = np.array(start, dtype=float)
+        self.delta = np.array(target, dtype=float) - self.start
+        distance = float(np.linalg.norm(self.delta))
+        self.duration = 1.875 * distance / speed if distance > 1e-6 else 0.0  # max q' = 1.875
+
+    def at(self, now: float) -> Command:
+        if self.duration <= 0.0:
+            return Command(self.start + self.delta, _ZERO.copy(), _ZERO.copy(), self.yaw)
+        q, dq, ddq = min_jerk((now - self.t0) / self.duration)
+        t = self.duration
+        return Command(self.start + self.delta * float(q), self.delta * float(dq) / t,
+                       self.delta * float(ddq) / t ** 2, self.yaw)
+
+
+class Supervisor:
+    """IDLE -> WAITING -> LANDING -> DONE | ABORTED around a LandingPlanner (module doc)."""
+
+    def __init__(self, planner_params: Optional[PlannerParams] = None,
+                 params: Optional[SupervisorParams] = None):
+        self.planner_params = planner_params if planner_params is not None else PlannerParams()
+        self.params = params if params is not None else SupervisorParams()
+        self.planner = LandingPlanner(self.planner_params)
+        self.state = State.IDLE
+        self.reason = 'no vehicle odometry or goal estimate yet'
+        self._refusal = ''                    # last refused automatic start, logged once
+        self._strikes = 0                     # consecutive ticks that found the data stale
+        self.aborted_at: Optional[float] = None   # time (s) of the last abort
+        self._pending: Optional[Tuple[PlannerParams, SupervisorParams, frozenset]] = None
+        self._vehicle = self._goal = None     # (rx time, position, velocity, yaw)
+        self.mode: Optional[str] = None       # vehicle/mode, None until heard
+        self.guided: Optional[bool] = None    # vehicle/guided, None until heard
+        self._last_step = 0.0
+        self._last = None                     # last Command published
+        self._hold: Optional[_Hold] = None
+        self._follow_pad = False
+        self._events: list = []
+
+    # -- inputs ---------------------------------------------------------------------------
+
+    def on_vehicle(self, now: float, position, velocity, yaw: float) -> None:
+        """Take vehicle odometry (position m, velocity m/s world, yaw rad) arrived at ``now``."""
+        data = self._checked(now, 'vehicle/odometry', position, velocity, yaw)
+        if data is not None:
+            self._vehicle = (now,) + data
+
+    def on_goal(self, now: float, position, velocity, yaw: float) -> None:
+        """Take the pad estimate (position m, velocity m/s, yaw rad) that arrived at ``now``."""
+        data = self._checked(now, 'goal/odometry', position, velocity, yaw)
+        if data is None:
+            return
+        if self.state is State.LANDING:
+            jump = float(np.linalg.norm(data[0] - self._goal_now(now)[0]))
+            if jump > self.params.max_goal_jump:
+                self._abort(now, f'goal/odometry jumped {jump:.2f} m (max_goal_jump '
+                            f'{self.params.max_goal_jump:g} m)')
+        self._goal = (now,) + data
+
+    def on_mode(self, now: float, mode: str) -> None:
+        """Take the vehicle's flight mode; leaving ``guided_mode`` while LANDING aborts."""
+        self.mode = str(mode).strip().upper()
+        p = self.params
+        if p.abort_on_mode_change and self.state is State.LANDING and self.mode != p.guided_mode:
+            self._abort(now, f'pilot take-over: vehicle mode is {self.mode}, not '
+                        f'{p.guided_mode}')
+
+    def on_guided(self, now: float, guided: bool) -> None:
+        """Take ``vehicle/guided`` (the bridge forwards our setpoints); false aborts a landing."""
+        self.guided = bool(guided)
+        if self.params.abort_on_mode_change and self.state is State.LANDING and not self.guided:
+            self._abort(now, 'the bridge stopped forwarding setpoints (vehicle/guided false)')
+
+    def on_bad_input(self, now: float, what: str) -> None:
+        """Note a message that could not be used (non-finite, wrong frame): abort if LANDING."""
+        if self.state is State.LANDING:
+            self._abort(now, f'bad input: {what}')
+
+    def _checked(self, now, topic, position, velocity, yaw):
+        p = np.asarray(position, dtype=float)
+        v = np.asarray(velocity, dtype=float)
+        finite = p.shape == (3,) and v.shape == (3,) and bool(
+            np.all(np.isfinite(p)) and np.all(np.isfinite(v))) and math.isfinite(yaw)
+        if not finite:
+            self.on_bad_input(now, f'{topic} is not finite or not 3-D '
+                              f'({p.tolist()}, {v.tolist()}, {yaw!r})')
+            return None
+        return p, v, float(yaw)
+
+    # -- freshness ----------------------------------------------------------------------
+
+    def _stale(self, now: float) -> Optional[str]:
+        """Why the vehicle or goal data are not usable now, or None."""
+        inputs = (('vehicle/odometry', self._vehicle, self.params.vehicle_timeout),
+                  ('goal/odometry', self._goal, self.params.goal_timeout))
+        for name, data, timeout in inputs:
+            if data is None:
+                return f'no {name} yet'
+            age = now - data[0]
+            if age > timeout:
+                return f'{name} lost: none for {age:.2f} s (timeout {timeout:g} s)'
+        return None
+
+    def _goal_now(self, now: float) -> Tuple[np.ndarray, np.ndarray, float]:
+        """Return the pad position extrapolated from its last estimate to ``now``."""
+        rx, g, gv, gyaw = self._goal
+        return g + gv * min(max(now - rx, 0.0), self.params.goal_timeout), gv, gyaw
+
+    def _mode_refusal(self) -> Optional[str]:
+        p = self.params
+        if not p.abort_on_mode_change:
+            return None
+        if self.mode is not None and self.mode != p.guided_mode:
+            return f'vehicle mode is {self.mode}, not {p.guided_mode}'
+        if self.guided is False:
+            return 'the bridge does not forward setpoints (vehicle/guided false)'
+        return None
+
+    # -- commands -----------------------------------------------------------------------
+
+    def start(self, now: float) -> Tuple[bool, str]:
+        """Begin a maneuver now from the vehicle position; (accepted, message)."""
+        if self.state is State.LANDING:
+            return False, 'refused: a maneuver is already running'
+        why = self._stale(now) or self._mode_refusal()
+        if why:
+            return False, f'refused: {why}'
+        self._apply_pending(rearm=False)
+        _, y0, _, yaw = self._vehicle
+        goal, goal_velocity, _ = self._goal_now(now)
+        try:
+            self.planner.start(y0, goal, goal_velocity, yaw=yaw)
+        except ValueError as exc:
+            return False, f'refused: {exc}'
+        self._last_step = now
+        self._hold, self._follow_pad, self._last = None, False, None
+        self._set(State.LANDING, f'maneuver started from {np.round(y0, 3).tolist()} to the '
+                  f'pad at {np.round(goal, 3).tolist()}')
+        return True, f'landing started (tau = {self.planner.tau:.3f} s)'
+
+    def abort(self, now: float, reason: str = 'planner/abort called') -> Tuple[bool, str]:
+        """Stop the maneuver (module doc); (accepted, message)."""
+        if self.state is State.ABORTED:
+            return True, f'already aborted ({self.reason})'
+        self._abort(now, reason)
+        held = self._hold is not None
+        return True, 'aborted: ' + ('holding' if held else 'nothing was commanded')
+
+    def _abort(self, now: float, reason: str) -> None:
+        self.aborted_at = now
+        commanding = self.state in (State.LANDING, State.DONE)
+        self._follow_pad = False
+        if commanding:
+            yaw = self._last.yaw if self._last is not None else self._vehicle[3]
+            here = self._vehicle[1]
+            if self.params.hold == 'above_pad' and self._goal is not None:
+                target = self._goal_now(now)[0] + np.array([0.0, 0.0, self.params.hold_height])
+                self._hold = _Hold(now, here, target, yaw, self.params.hold_speed)
+            else:
+                self._hold = _Hold(now, here, here, yaw, 1.0)
+        else:
+            self._hold = None
+        self._set(State.ABORTED, reason)
+        self._apply_pending(rearm=False)
+
+    def configure(self, planner_params: PlannerParams, params: SupervisorParams,
+                  changed: Iterable[str] = ()) -> str:
+        """Take new parameters: deferred while LANDING, else applied now; return a log line."""
+        changed = frozenset(changed)
+        names = ', '.join(sorted(changed)) or 'parameters'
+        if self.state is State.LANDING:
+            self._pending = (planner_params, params, changed)
+            return f'{names}: deferred to the next maneuver (a maneuver is running)'
+        self._pending = (planner_params, params, changed)
+        self._apply_pending(rearm=True)
+        return f'{names}: applied'
+
+    def _apply_pending(self, rearm: bool) -> None:
+        if self._pending is None:
+            return
+        planner_params, params, changed = self._pending
+        self._pending = None
+        if planner_params != self.planner_params:
+            self.planner = LandingPlanner(planner_params)
+            self.planner_params = planner_params
+        self.params = params
+        if rearm and 'trigger' in changed and self.state in (State.DONE, State.ABORTED):
+            self._hold, self._follow_pad = None, False
+            self._set(State.IDLE, 'trigger re-armed')
+
+    def _set(self, state: State, reason: str) -> None:
+        if state is not self.state:
+            self._events.append(f'{self.state.value} -> {state.value}: {reason}')
+        self.state, self.reason = state, reason
+
+    def pop_events(self) -> Tuple[str, ...]:
+        """Transitions and notes since the last call (tick() returns them too)."""
+        events, self._events = tuple(self._events), []
+        return events
+
+    # -- the tick -----------------------------------------------------------------------
+
+    def tick(self, now: float) -> Tick:
+        """Advance the state machine to ``now`` (s); return what to publish."""
+        raw = self._stale(now)
+        self._strikes = self._strikes + 1 if raw is not None else 0
+        stale = raw if self._strikes >= 2 else None     # lost: stale on two ticks in a row
+        s = tau = None
+        if self.state is State.IDLE and raw is None:
+            self._set(State.WAITING, 'vehicle odometry and goal estimate are fresh')
+        elif self.state is State.WAITING and stale is not None:
+            self._set(State.IDLE, stale)
+        if self.state is State.WAITING and self.params.trigger == 'radius':
+            self._auto_start(now)
+        if self.state is State.LANDING:
+            if stale is not None:
+                self._abort(now, stale)
+            else:
+                s, tau = self._step(now)
+        command = None
+        if self.state is State.LANDING:
+            command = self._last
+        elif self.state is State.DONE:
+            command = self._done_hold(now, stale)
+        elif self.state is State.ABORTED and self._hold is not None:
+            command = self._last = self._hold.at(now)
+        return Tick(self.state, command, s, tau, self.pop_events())
+
+    def _auto_start(self, now: float) -> None:
+        if self._mode_refusal() is not None:
+            return
+        distance = float(np.hypot(*(self._goal_now(now)[0] - self._vehicle[1])[:2]))
+        if distance <= self.params.trigger_radius:
+            ok, message = self.start(now)
+            if not ok and message != self._refusal:
+                self._events.append(f'trigger radius reached but start {message}')
+            self._refusal = '' if ok else message
+
+    def _done_hold(self, now: float, lost: Optional[str]) -> Command:
+        """After DONE: follow the pad while the data are fresh, then hold still."""
+        if self._follow_pad:
+            if lost is None:
+                g, gv, _ = self._goal_now(now)
+                self._last = Command(g, gv.copy(), _ZERO.copy(), self._last.yaw)
+                return self._last
+            self._follow_pad = False
+            self._hold = _Hold(now, self._last.position, self._last.position, self._last.yaw,
+                               1.0)
+            self._events.append(f'DONE: {lost}; holding at the last setpoint')
+        self._last = self._hold.at(now)
+        return self._last
+
+    def _step(self, now: float):
+        dt = now - self._last_step
+        planner = self.planner
+        if dt < 0.0:
+            self._abort(now, f'the clock went back by {-dt:.3f} s')
+            return None, None
+        if dt == 0.0:  # the clock did not advance (simulated time paused): repeat
+            return planner.s, planner.tau
+        _, ys, _, _ = self._vehicle
+        g, gv, gyaw = self._goal_now(now)
+        try:
+            out = planner.step(dt, ys, g, gv, goal_yaw=gyaw)
+        except ValueError as exc:
+            self._abort(now, f'planner refused the step: {exc}')
+            return None, None
+        self._last_step = now
+        self._last = Command(out.position, out.velocity, out.acceleration, out.yaw)
+        if out.outcome is Outcome.DONE:
+            self._follow_pad = True
+            self._set(State.DONE, f's = {out.s:.4f} <= s_end after {out.time:.2f} s, '
+                      f'tracking error {out.error:.3f} m')
+            self._apply_pending(rearm=False)
+        elif out.outcome is Outcome.CEILING:
+            self._abort(now, f'ceiling: tau = {out.tau:.2f} s (max '
+                        f'{self.planner_params.tau_max:g}), duration {out.time:.2f} s (max '
+                        f'{self.planner_params.duration_max:g})')
+        return out.s, out.tau

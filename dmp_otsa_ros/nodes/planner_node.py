@@ -1,0 +1,196 @@
+"""planner_node: DMP-OTSA landing planner on ROS 2 (a thin shell around core.supervisor).
+
+Every ``1 / rate_hz`` s of the node clock it steps the core planner by the real
+elapsed time and publishes the setpoint. The states (IDLE, WAITING, LANDING,
+DONE, ABORTED), the triggers, the aborts and the holds are those of
+:class:`dmp_otsa_ros.core.supervisor.Supervisor` (read its module docstring).
+
+Topics (QoS from :mod:`dmp_otsa_ros.ros.qos`)
+    in:  ``vehicle/odometry``, ``goal/odometry`` (nav_msgs/Odometry, SENSOR_QOS),
+         ``vehicle/mode`` (std_msgs/String), ``vehicle/guided`` (std_msgs/Bool), both
+         STATE_SUB_QOS and optional (mavlink_bridge_node publishes them)
+    out: ``planner/setpoint`` (MultiDOFJointTrajectory, SETPOINT_QOS) every tick in
+         LANDING, DONE and ABORTED-with-hold; ``planner/state`` (String,
+         STATE_PUB_QOS) on every change and at 1 Hz; ``planner/phase``,
+         ``planner/tau`` (Float64, TELEMETRY_QOS) every LANDING tick.
+Services: ``planner/start``, ``planner/abort`` (std_srvs/Trigger).
+Parameters: every planner parameter of INTERFACE.md (PLANNER_PARAM_SPECS) and the
+supervisor's (SUPERVISOR_PARAM_SPECS), with descriptors and ranges; an
+out-of-range value is refused at start-up (ValueError naming it) and at runtime;
+accepted changes while LANDING are deferred to the next maneuver (logged).
+"""
+
+from __future__ import annotations
+
+import sys
+
+import rclpy
+from nav_msgs.msg import Odometry
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from std_msgs.msg import Bool, Float64, String
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from dmp_otsa_ros.core.params import PLANNER_PARAM_SPECS, PlannerParams
+from dmp_otsa_ros.core.supervisor import (SUPERVISOR_PARAM_SPECS, State, Supervisor,
+                                          SupervisorParams)
+from dmp_otsa_ros.ros import qos
+from dmp_otsa_ros.ros.convert import (float64_msg, odometry_from_msg, setpoint_to_msg,
+                                      string_msg)
+from dmp_otsa_ros.ros.parameters import NodeParameters
+
+SPECS = tuple(PLANNER_PARAM_SPECS.values()) + tuple(SUPERVISOR_PARAM_SPECS.values())
+
+
+def _config(values: dict):
+    """(PlannerParams, SupervisorParams) from all parameter values; ValueError if invalid."""
+    planner = PlannerParams(**{k: v for k, v in values.items() if k in PLANNER_PARAM_SPECS})
+    return planner, SupervisorParams.from_mapping(values)
+
+
+class PlannerNode(Node):
+    """The ``planner_node`` executable (see the module docstring)."""
+
+    def __init__(self, **kwargs):
+        super().__init__('planner_node', **kwargs)
+        self._params = NodeParameters(self, SPECS, factory=_config, on_change=self._on_params)
+        self.supervisor = Supervisor(*self._params.value)
+        self._pub_setpoint = self.create_publisher(
+            MultiDOFJointTrajectory, 'planner/setpoint', qos.SETPOINT_QOS)
+        self._pub_state = self.create_publisher(String, 'planner/state', qos.STATE_PUB_QOS)
+        self._pub_phase = self.create_publisher(Float64, 'planner/phase', qos.TELEMETRY_QOS)
+        self._pub_tau = self.create_publisher(Float64, 'planner/tau', qos.TELEMETRY_QOS)
+        self.create_subscription(Odometry, 'vehicle/odometry', self._on_vehicle, qos.SENSOR_QOS)
+        self.create_subscription(Odometry, 'goal/odometry', self._on_goal, qos.SENSOR_QOS)
+        self.create_subscription(String, 'vehicle/mode', self._on_mode, qos.STATE_SUB_QOS)
+        self.create_subscription(Bool, 'vehicle/guided', self._on_guided, qos.STATE_SUB_QOS)
+        self.create_service(Trigger, 'planner/start', self._on_start)
+        self.create_service(Trigger, 'planner/abort', self._on_abort)
+        self._state_sent = None
+        self._setpoint = None         # the setpoint message, filled again every tick
+        self._rate = self.supervisor.planner_params.rate_hz
+        self._timer = self.create_timer(1.0 / self._rate, self._tick)
+        self.create_timer(1.0, self._publish_state)
+        self._publish_state()
+        self.get_logger().info(
+            f'ready: {self._rate:g} Hz, mode {self.supervisor.planner_params.mode}, trigger '
+            f'{self.supervisor.params.trigger}, hold {self.supervisor.params.hold}')
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    # -- inputs ---------------------------------------------------------------------------
+
+    def _on_vehicle(self, msg: Odometry) -> None:
+        self._odometry(msg, 'vehicle/odometry', self.supervisor.on_vehicle)
+
+    def _on_goal(self, msg: Odometry) -> None:
+        self._odometry(msg, 'goal/odometry', self.supervisor.on_goal)
+
+    def _odometry(self, msg: Odometry, topic: str, sink) -> None:
+        now = self._now()
+        try:
+            data = odometry_from_msg(msg)
+        except ValueError as exc:
+            self.get_logger().warning(f'{topic} refused: {exc}', throttle_duration_sec=1.0)
+            self.supervisor.on_bad_input(now, f'{topic}: {exc}')
+            self._sync()
+            return
+        sink(now, data.position, data.velocity, data.yaw)
+        self._sync()
+
+    def _on_mode(self, msg: String) -> None:
+        self.supervisor.on_mode(self._now(), msg.data)
+        self._sync()
+
+    def _on_guided(self, msg: Bool) -> None:
+        self.supervisor.on_guided(self._now(), msg.data)
+        self._sync()
+
+    def _on_start(self, request, response):
+        response.success, response.message = self.supervisor.start(self._now())
+        self.get_logger().info(f'planner/start: {response.message}')
+        self._sync()
+        return response
+
+    def _on_abort(self, request, response):
+        response.success, response.message = self.supervisor.abort(self._now())
+        self.get_logger().warning(f'planner/abort: {response.message}')
+        self._sync()
+        return response
+
+    def _on_params(self, config, changed: set) -> None:
+        self.get_logger().info('parameters ' + self.supervisor.configure(*config, changed))
+        self._sync()
+
+    # -- outputs --------------------------------------------------------------------------
+
+    def _tick(self) -> None:
+        now = self.get_clock().now()
+        tick = self.supervisor.tick(now.nanoseconds * 1e-9)
+        self._log(tick.events)
+        self._sync()
+        try:
+            if tick.command is not None:
+                c = tick.command
+                self._setpoint = setpoint_to_msg(now.to_msg(), c.position, c.velocity,
+                                                 c.acceleration, c.yaw, out=self._setpoint)
+                self._pub_setpoint.publish(self._setpoint)
+            if tick.s is not None:
+                self._pub_phase.publish(float64_msg(tick.s))
+                self._pub_tau.publish(float64_msg(tick.tau))
+        except ValueError as exc:   # never publish a non-finite number: hold instead
+            self.supervisor.abort(now.nanoseconds * 1e-9, f'refused to publish: {exc}')
+            self._sync()
+
+    def _sync(self) -> None:
+        """Log new events, publish a changed state, follow a changed rate_hz."""
+        self._log(self.supervisor.pop_events())
+        if self.supervisor.state is not self._state_sent:
+            self._publish_state()
+        rate = self.supervisor.planner_params.rate_hz
+        if rate != self._rate:
+            self.destroy_timer(self._timer)
+            self._rate = rate
+            self._timer = self.create_timer(1.0 / rate, self._tick)
+            self.get_logger().info(f'rate_hz now {rate:g} Hz')
+
+    def _log(self, events) -> None:
+        for event in events:
+            if '-> ABORTED' in event:
+                self.get_logger().warning(event)
+            else:
+                self.get_logger().info(event)
+
+    def _publish_state(self) -> None:
+        self._state_sent = self.supervisor.state
+        self._pub_state.publish(string_msg(self._state_sent.value))
+
+    @property
+    def state(self) -> State:
+        """The supervisor's current state."""
+        return self.supervisor.state
+
+
+def main(args=None):
+    """Run planner_node until shutdown; exit status 1 on a refused parameter."""
+    rclpy.init(args=args)
+    try:
+        node = PlannerNode()
+    except ValueError as exc:
+        rclpy.logging.get_logger('planner_node').fatal(f'refusing to start: {exc}')
+        rclpy.try_shutdown()
+        return 1
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

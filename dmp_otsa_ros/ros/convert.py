@@ -1,0 +1,414 @@
+"""Every ROS message <-> numpy conversion of the package, in one place.
+
+Conventions (REP-103/105, ../shared/INTERFACE.md): positions, velocities and
+accelerations are ENU in frame ``map``; quaternions are ``(x, y, z, w)``; time
+stamps on the numpy side are float seconds (``stamp``) plus exact integer
+nanoseconds (``stamp_ns``) for ordering and duplicate checks.
+
+nav_msgs/Odometry puts the pose in ``header.frame_id`` and the twist in
+``child_frame_id``. On the numpy side (:class:`OdometryData`) the linear
+velocity is always in the world frame (``frame_id``), so the conversions rotate
+it with the attitude ``q`` (which maps child-frame vectors into the world):
+``v_world = R(q) v_child`` and ``v_child = R(q)^T v_world``. The angular velocity
+stays in the child frame, as in the message. The twist covariance is rotated
+like the twist (its linear rows/columns are world-frame on the numpy side).
+
+* ``vehicle/odometry``: child frame ``base_link`` (FLU body), orientation = the
+  vehicle attitude.
+* ``goal/odometry``: child frame ``landing_pad`` (:data:`GOAL_CHILD_FRAME`), the
+  pad frame: origin at the pad centre, z up, x along the pad heading, so its
+  orientation is the pure-yaw quaternion of the pad heading and its twist is the
+  pad velocity rotated by minus that yaw (angular z = yaw rate). Consumers that
+  use :func:`odometry_from_msg` get the world velocity back whatever the yaw.
+
+Everything that reads a message validates it: non-finite numbers, a wrong
+``frame_id``, a quaternion that is not a unit one or a malformed setpoint raise
+``ValueError`` naming what was wrong. Builders refuse non-finite input too, so a
+NaN never goes out on a topic.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Optional
+
+import numpy as np
+from builtin_interfaces.msg import Time as TimeMsg
+from geometry_msgs.msg import PoseStamped, Transform, Twist
+from nav_msgs.msg import Odometry
+from std_msgs.msg import Float64, String
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+from dmp_otsa_ros.core.frames import quat_xyzw_to_rotation, quat_xyzw_to_yaw, yaw_to_quat_xyzw
+
+__all__ = [
+    'WORLD_FRAME', 'BODY_FRAME', 'GOAL_CHILD_FRAME',
+    'time_to_ns', 'time_to_sec', 'ns_to_time', 'sec_to_time', 'to_time_msg',
+    'OdometryData', 'odometry_to_msg', 'odometry_from_msg',
+    'PoseData', 'pose_to_msg', 'pose_from_msg',
+    'Setpoint', 'setpoint_to_msg', 'setpoint_from_msg',
+    'float64_msg', 'string_msg', 'finite_vector',
+]
+
+WORLD_FRAME = 'map'            #: the world frame of every topic (ENU)
+BODY_FRAME = 'base_link'       #: the vehicle body frame (FLU), child of vehicle/odometry
+GOAL_CHILD_FRAME = 'landing_pad'  #: child frame of goal/odometry (pad centre, z up, x heading)
+
+_NS = 1_000_000_000
+_INT32_MAX = 2 ** 31 - 1
+_QUAT_NORM_TOL = 0.1  # a quaternion whose norm is off 1 by more than this is refused
+
+
+# --------------------------------------------------------------------------- time
+
+def time_to_ns(stamp: TimeMsg) -> int:
+    """builtin_interfaces/Time to integer nanoseconds."""
+    return int(stamp.sec) * _NS + int(stamp.nanosec)
+
+
+def time_to_sec(stamp: TimeMsg) -> float:
+    """builtin_interfaces/Time to float seconds."""
+    return int(stamp.sec) + int(stamp.nanosec) * 1e-9
+
+
+def ns_to_time(ns: int) -> TimeMsg:
+    """Integer nanoseconds (>= 0, below 2**31 s) to builtin_interfaces/Time."""
+    ns = int(ns)
+    if ns < 0 or ns // _NS > _INT32_MAX:
+        raise ValueError(f'time stamp {ns} ns is out of range: allowed [0, 2**31) s')
+    return TimeMsg(sec=ns // _NS, nanosec=ns % _NS)
+
+
+def sec_to_time(seconds: float) -> TimeMsg:
+    """Float seconds (finite, >= 0) to builtin_interfaces/Time, rounded to 1 ns."""
+    if not math.isfinite(seconds):
+        raise ValueError(f'time stamp {seconds!r} s is not finite')
+    return ns_to_time(round(seconds * _NS))
+
+
+def to_time_msg(stamp: Any) -> TimeMsg:
+    """Convert a builtin_interfaces/Time, an rclpy Time or float seconds to a Time."""
+    if isinstance(stamp, TimeMsg):
+        return stamp
+    if hasattr(stamp, 'to_msg'):
+        return stamp.to_msg()
+    if isinstance(stamp, bool) or not isinstance(stamp, (int, float, np.floating, np.integer)):
+        raise ValueError(f'time stamp {stamp!r} is invalid: expected a Time or float seconds')
+    return sec_to_time(float(stamp))
+
+
+# ------------------------------------------------------------------ validation
+
+def finite_vector(name: str, value, size: int = 3) -> np.ndarray:
+    """``value`` as a float array of shape ``(size,)``; ValueError naming ``name`` if not."""
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (size,):
+        raise ValueError(f'{name} has shape {arr.shape}: expected ({size},)')
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f'{name} = {arr.tolist()} is not finite')
+    return arr
+
+
+def _unit_quaternion(name: str, value) -> np.ndarray:
+    q = finite_vector(name, value, 4)
+    norm = float(np.linalg.norm(q))
+    if abs(norm - 1.0) > _QUAT_NORM_TOL:
+        raise ValueError(f'{name} = {q.tolist()} is not a unit quaternion (norm {norm:.3g})')
+    return q / norm
+
+
+def _covariance(name: str, value) -> np.ndarray:
+    if value is None:
+        return np.zeros((6, 6))
+    cov = np.asarray(value, dtype=float)
+    if cov.shape == (36,):
+        cov = cov.reshape(6, 6)
+    if cov.shape != (6, 6):
+        raise ValueError(f'{name} has shape {cov.shape}: expected (6, 6) or (36,)')
+    if not np.all(np.isfinite(cov)):
+        raise ValueError(f'{name} is not finite')
+    return cov
+
+
+def _check_frame(what: str, frame_id: str, expected: Optional[str]) -> None:
+    if expected is not None and frame_id != expected:
+        raise ValueError(f'{what} has frame_id {frame_id!r}: expected {expected!r}')
+
+
+def _xyz(v) -> np.ndarray:
+    return np.array([v.x, v.y, v.z], dtype=float)
+
+
+def _set_xyz(target, v) -> None:
+    target.x, target.y, target.z = float(v[0]), float(v[1]), float(v[2])
+
+
+def _twist_rotation(rot: np.ndarray) -> np.ndarray:
+    """6x6 block diag(R, I): child-frame twist -> (world linear, child angular)."""
+    j = np.eye(6)
+    j[:3, :3] = rot
+    return j
+
+
+# ------------------------------------------------------------------- odometry
+
+@dataclass(frozen=True)
+class OdometryData:
+    """A nav_msgs/Odometry on the numpy side (velocity in the world frame).
+
+    Attributes
+    ----------
+    stamp, stamp_ns : float s, int ns
+    frame_id, child_frame_id : str
+    position : (3,) m, in ``frame_id``
+    orientation : (4,) unit quaternion xyzw, child frame in ``frame_id``
+    velocity : (3,) m/s, in ``frame_id`` (rotated from the message's child frame)
+    angular_velocity : (3,) rad/s, in ``child_frame_id`` (as in the message)
+    pose_covariance : (6, 6), in ``frame_id`` (x, y, z, rot x, rot y, rot z)
+    twist_covariance : (6, 6), linear rows/columns in ``frame_id``, angular ones in
+        ``child_frame_id``
+    """
+
+    stamp: float
+    stamp_ns: int
+    frame_id: str
+    child_frame_id: str
+    position: np.ndarray
+    orientation: np.ndarray
+    velocity: np.ndarray
+    angular_velocity: np.ndarray
+    pose_covariance: np.ndarray
+    twist_covariance: np.ndarray
+
+    @property
+    def yaw(self) -> float:
+        """Yaw of ``orientation`` (rad, ENU, counter-clockwise from east)."""
+        return quat_xyzw_to_yaw(self.orientation)
+
+    @property
+    def position_covariance(self) -> np.ndarray:
+        """(3, 3) m^2, world frame."""
+        return self.pose_covariance[:3, :3]
+
+    @property
+    def velocity_covariance(self) -> np.ndarray:
+        """(3, 3) (m/s)^2, world frame."""
+        return self.twist_covariance[:3, :3]
+
+
+def odometry_to_msg(stamp, position, orientation, velocity, angular_velocity=(0.0, 0.0, 0.0),
+                    *, pose_covariance=None, twist_covariance=None,
+                    frame_id: str = WORLD_FRAME, child_frame_id: str = BODY_FRAME) -> Odometry:
+    """Build a nav_msgs/Odometry; ``velocity`` is given in the world frame.
+
+    Parameters
+    ----------
+    stamp : Time, rclpy Time or float s
+    position : (3,) m, ENU in ``frame_id``
+    orientation : (4,) xyzw, attitude of ``child_frame_id`` in ``frame_id``
+    velocity : (3,) m/s, world frame; written as ``R(q)^T velocity`` (child frame)
+    angular_velocity : (3,) rad/s, child frame
+    pose_covariance : (6, 6) or (36,), optional (zeros)
+    twist_covariance : (6, 6) or (36,), optional (zeros); linear block in the world
+        frame, rotated into the child frame like the twist
+    """
+    p = finite_vector('odometry position', position)
+    q = _unit_quaternion('odometry orientation', orientation)
+    v = finite_vector('odometry velocity', velocity)
+    w = finite_vector('odometry angular_velocity', angular_velocity)
+    pose_cov = _covariance('odometry pose_covariance', pose_covariance)
+    twist_cov = _covariance('odometry twist_covariance', twist_covariance)
+    rot = quat_xyzw_to_rotation(q)
+    j = _twist_rotation(rot.T)
+    msg = Odometry()
+    msg.header.stamp = to_time_msg(stamp)
+    msg.header.frame_id = frame_id
+    msg.child_frame_id = child_frame_id
+    _set_xyz(msg.pose.pose.position, p)
+    o = msg.pose.pose.orientation
+    o.x, o.y, o.z, o.w = (float(c) for c in q)
+    msg.pose.covariance = pose_cov.ravel()
+    _set_xyz(msg.twist.twist.linear, rot.T @ v)
+    _set_xyz(msg.twist.twist.angular, w)
+    msg.twist.covariance = (j @ twist_cov @ j.T).ravel()
+    return msg
+
+
+def odometry_from_msg(msg: Odometry, *, frame_id: Optional[str] = WORLD_FRAME,
+                      child_frame_id: Optional[str] = None) -> OdometryData:
+    """Read a nav_msgs/Odometry; the twist is rotated into the world frame.
+
+    ``frame_id`` / ``child_frame_id`` are the expected frames (None: any).
+    Raises ValueError for a wrong frame, non-finite numbers or a non-unit quaternion.
+    """
+    _check_frame('odometry header', msg.header.frame_id, frame_id)
+    _check_frame('odometry child frame', msg.child_frame_id, child_frame_id)
+    pose = msg.pose.pose
+    p = finite_vector('odometry position', _xyz(pose.position))
+    o = pose.orientation
+    q = _unit_quaternion('odometry orientation', (o.x, o.y, o.z, o.w))
+    v_child = finite_vector('odometry twist linear', _xyz(msg.twist.twist.linear))
+    w = finite_vector('odometry twist angular', _xyz(msg.twist.twist.angular))
+    pose_cov = _covariance('odometry pose covariance', msg.pose.covariance)
+    twist_cov = _covariance('odometry twist covariance', msg.twist.covariance)
+    rot = quat_xyzw_to_rotation(q)
+    j = _twist_rotation(rot)
+    return OdometryData(
+        stamp=time_to_sec(msg.header.stamp), stamp_ns=time_to_ns(msg.header.stamp),
+        frame_id=msg.header.frame_id, child_frame_id=msg.child_frame_id,
+        position=p, orientation=q, velocity=rot @ v_child, angular_velocity=w,
+        pose_covariance=pose_cov, twist_covariance=j @ twist_cov @ j.T)
+
+
+# ----------------------------------------------------------------------- pose
+
+@dataclass(frozen=True)
+class PoseData:
+    """A geometry_msgs/PoseStamped on the numpy side.
+
+    ``position`` (3,) m in ``frame_id``; ``orientation`` (4,) unit quaternion xyzw.
+    """
+
+    stamp: float
+    stamp_ns: int
+    frame_id: str
+    position: np.ndarray
+    orientation: np.ndarray
+
+    @property
+    def yaw(self) -> float:
+        """Yaw of ``orientation`` (rad, ENU)."""
+        return quat_xyzw_to_yaw(self.orientation)
+
+
+def pose_to_msg(stamp, position, orientation=(0.0, 0.0, 0.0, 1.0), *,
+                frame_id: str = WORLD_FRAME) -> PoseStamped:
+    """Build a geometry_msgs/PoseStamped (position m, orientation xyzw)."""
+    p = finite_vector('pose position', position)
+    q = _unit_quaternion('pose orientation', orientation)
+    msg = PoseStamped()
+    msg.header.stamp = to_time_msg(stamp)
+    msg.header.frame_id = frame_id
+    _set_xyz(msg.pose.position, p)
+    o = msg.pose.orientation
+    o.x, o.y, o.z, o.w = (float(c) for c in q)
+    return msg
+
+
+def pose_from_msg(msg: PoseStamped, *, frame_id: Optional[str] = WORLD_FRAME) -> PoseData:
+    """Read a geometry_msgs/PoseStamped; ValueError for a wrong frame or bad numbers."""
+    _check_frame('pose header', msg.header.frame_id, frame_id)
+    p = finite_vector('pose position', _xyz(msg.pose.position))
+    o = msg.pose.orientation
+    q = _unit_quaternion('pose orientation', (o.x, o.y, o.z, o.w))
+    return PoseData(stamp=time_to_sec(msg.header.stamp), stamp_ns=time_to_ns(msg.header.stamp),
+                    frame_id=msg.header.frame_id, position=p, orientation=q)
+
+
+# ------------------------------------------------------------------- setpoint
+
+@dataclass(frozen=True)
+class Setpoint:
+    """One planner setpoint: (3,) ENU arrays in ``map`` and a yaw (rad, ENU)."""
+
+    stamp: float
+    stamp_ns: int
+    position: np.ndarray      # m
+    velocity: np.ndarray      # m/s
+    acceleration: np.ndarray  # m/s^2
+    yaw: float                # rad, counter-clockwise from east
+
+
+def _finite3(name: str, value) -> tuple:
+    """Three finite floats from a 3-sequence (fast path for the 100 Hz setpoint)."""
+    try:
+        x, y, z = value
+        x, y, z = float(x), float(y), float(z)
+    except (TypeError, ValueError):
+        raise ValueError(f'{name} = {value!r} is invalid: expected 3 numbers') from None
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+        raise ValueError(f'{name} = {[x, y, z]} is not finite')
+    return x, y, z
+
+
+def _empty_setpoint() -> MultiDOFJointTrajectory:
+    msg = MultiDOFJointTrajectory()
+    msg.joint_names = [BODY_FRAME]
+    msg.points = [MultiDOFJointTrajectoryPoint(
+        transforms=[Transform()], velocities=[Twist()], accelerations=[Twist()])]
+    return msg
+
+
+def setpoint_to_msg(stamp, position, velocity, acceleration, yaw: float, *,
+                    frame_id: str = WORLD_FRAME,
+                    out: Optional[MultiDOFJointTrajectory] = None) -> MultiDOFJointTrajectory:
+    """Build the one-point MultiDOFJointTrajectory of ``planner/setpoint``.
+
+    ``transforms[0].translation`` = position (m), ``transforms[0].rotation`` = the
+    yaw quaternion, ``velocities[0].linear`` = velocity (m/s),
+    ``accelerations[0].linear`` = acceleration (m/s^2); ``time_from_start`` 0.
+    ``out``: a message made by this function to fill again instead of a new one
+    (a publisher serialises at ``publish()``, so reusing it is safe and faster).
+    Raises ValueError for non-finite input, so no NaN setpoint is ever built.
+    """
+    p = _finite3('setpoint position', position)
+    v = _finite3('setpoint velocity', velocity)
+    a = _finite3('setpoint acceleration', acceleration)
+    yaw = float(yaw)
+    if not math.isfinite(yaw):
+        raise ValueError(f'setpoint yaw = {yaw!r} is not finite')
+    msg = out if out is not None else _empty_setpoint()
+    msg.header.stamp = to_time_msg(stamp)
+    msg.header.frame_id = frame_id
+    point = msg.points[0]
+    tf = point.transforms[0]
+    t, r = tf.translation, tf.rotation
+    t.x, t.y, t.z = p
+    r.x, r.y, r.z, r.w = (float(c) for c in yaw_to_quat_xyzw(yaw))
+    lv, la = point.velocities[0].linear, point.accelerations[0].linear
+    lv.x, lv.y, lv.z = v
+    la.x, la.y, la.z = a
+    return msg
+
+
+def setpoint_from_msg(msg: MultiDOFJointTrajectory, *,
+                      frame_id: Optional[str] = WORLD_FRAME) -> Setpoint:
+    """Read a ``planner/setpoint``; ValueError names what is malformed.
+
+    Requires exactly one point with exactly one transform, velocity and
+    acceleration, finite numbers, a unit pure-yaw rotation and the frame ``map``.
+    """
+    _check_frame('setpoint header', msg.header.frame_id, frame_id)
+    if len(msg.points) != 1:
+        raise ValueError(f'setpoint has {len(msg.points)} points: expected exactly 1')
+    point = msg.points[0]
+    for field in ('transforms', 'velocities', 'accelerations'):
+        n = len(getattr(point, field))
+        if n != 1:
+            raise ValueError(f'setpoint point has {n} {field}: expected exactly 1')
+    tf = point.transforms[0]
+    p = finite_vector('setpoint position', _xyz(tf.translation))
+    r = tf.rotation
+    q = _unit_quaternion('setpoint rotation', (r.x, r.y, r.z, r.w))
+    if abs(q[0]) > 1e-3 or abs(q[1]) > 1e-3:
+        raise ValueError(f'setpoint rotation = {q.tolist()} is not a pure yaw rotation')
+    v = finite_vector('setpoint velocity', _xyz(point.velocities[0].linear))
+    a = finite_vector('setpoint acceleration', _xyz(point.accelerations[0].linear))
+    return Setpoint(stamp=time_to_sec(msg.header.stamp), stamp_ns=time_to_ns(msg.header.stamp),
+                    position=p, velocity=v, acceleration=a, yaw=quat_xyzw_to_yaw(q))
+
+
+# ---------------------------------------------------------------- std_msgs
+
+def float64_msg(value: float) -> Float64:
+    """std_msgs/Float64 of a finite float."""
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f'Float64 value {value!r} is not finite')
+    return Float64(data=value)
+
+
+def string_msg(text: str) -> String:
+    """std_msgs/String."""
+    return String(data=str(text))

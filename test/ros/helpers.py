@@ -1,0 +1,189 @@
+"""Helpers for topic-level tests: a graph per test, spin-until, recorders, stand-ins.
+
+Every test gets its own ``rclpy.Context`` (``Graph``), builds its nodes with
+``context=graph.context`` and spins them in one executor until a predicate holds
+or a monotonic deadline passes (never a bare sleep). DDS stays on this machine
+and on the test run's domain (test/conftest.py).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Callable, List, Optional
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from dmp_otsa_ros.core.frames import yaw_to_quat_xyzw
+from dmp_otsa_ros.ros import qos
+from dmp_otsa_ros.ros.convert import odometry_to_msg, pose_to_msg, setpoint_from_msg
+
+NS_ARGS = ['--ros-args', '-r', '__ns:=/uav1']
+
+
+class Graph:
+    """One rclpy context, one executor and the nodes of one test (a context manager)."""
+
+    def __init__(self):
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.nodes: List[Node] = []
+
+    def add(self, node: Node) -> Node:
+        self.executor.add_node(node)
+        self.nodes.append(node)
+        return node
+
+    def spin_until(self, predicate: Callable[[], bool], timeout: float = 10.0) -> bool:
+        """Spin until ``predicate()`` is true (True) or ``timeout`` s pass (False)."""
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                return False
+            self.executor.spin_once(timeout_sec=0.005)
+        return True
+
+    def spin_for(self, seconds: float) -> None:
+        """Spin for ``seconds`` of monotonic time."""
+        self.spin_until(lambda: False, seconds)
+
+    def call(self, node: Node, service: str, timeout: float = 5.0) -> Trigger.Response:
+        """Call a std_srvs/Trigger service from ``node`` and spin until the response.
+
+        ``self.sent`` / ``self.answered``: wall times just before the request went
+        out (the service already discovered) and when the response was in.
+        """
+        client = node.create_client(Trigger, service)
+        assert self.spin_until(client.service_is_ready, timeout), f'{service} not available'
+        self.sent = wall_now()
+        future = client.call_async(Trigger.Request())
+        assert self.spin_until(future.done, timeout), f'{service} did not answer'
+        self.answered = wall_now()
+        node.destroy_client(client)
+        return future.result()
+
+    def close(self) -> None:
+        for node in self.nodes:
+            self.executor.remove_node(node)
+            node.destroy_node()
+        self.executor.shutdown()
+        rclpy.try_shutdown(context=self.context)
+
+    def __enter__(self) -> 'Graph':
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def wall_now() -> float:
+    """Return the system clock (s): the node clocks' time when use_sim_time is off."""
+    return time.time()
+
+
+def assert_no_jump(setpoints) -> None:
+    """Each position step is what the velocity setpoints integrate to (trapezoid).
+
+    The tolerance, 5 mm + 3 m/s^2 * dt^2, grows with the gap ``dt`` between two
+    setpoints (a late tick on a loaded machine) like the trapezoid's error on a
+    maneuver of a few m/s^2; a jump of the path is centimetres in one tick.
+    """
+    for a, b in zip(setpoints, setpoints[1:]):
+        dt = b.stamp - a.stamp
+        misfit = np.linalg.norm(b.position - a.position - 0.5 * (a.velocity + b.velocity) * dt)
+        assert misfit < 0.005 + 3.0 * dt ** 2, (
+            f'setpoint jump of {misfit:.4f} m over {dt:.3f} s at {a.position} -> {b.position}')
+
+
+class Recorder(Node):
+    """Subscribes the planner's outputs and goal/odometry; keeps every message."""
+
+    def __init__(self, **kwargs):
+        super().__init__('recorder', **kwargs)
+        self.setpoints: list = []      # (arrival wall time, Setpoint, frame_id)
+        self.states: List[str] = []
+        self.goal: list = []           # (arrival wall time, Odometry)
+        self.create_subscription(MultiDOFJointTrajectory, 'planner/setpoint', self._sp,
+                                 qos.SETPOINT_QOS)
+        self.create_subscription(String, 'planner/state', lambda m: self.states.append(m.data),
+                                 qos.STATE_SUB_QOS)
+        self.create_subscription(Odometry, 'goal/odometry',
+                                 lambda m: self.goal.append((wall_now(), m)), qos.SENSOR_QOS)
+
+    def _sp(self, msg: MultiDOFJointTrajectory) -> None:
+        self.setpoints.append((wall_now(), setpoint_from_msg(msg, frame_id=None),
+                               msg.header.frame_id))
+
+    @property
+    def state(self) -> Optional[str]:
+        return self.states[-1] if self.states else None
+
+
+class World(Node):
+    """Stand-in for the airframe and the pad, at ``rate_hz`` on a timer.
+
+    The vehicle tracks the setpoints perfectly (its position is the last setpoint
+    position). The pad is ``pad_position + pad_velocity * (t - t0)``. Publishes
+    ``vehicle/odometry`` and either ``goal/odometry`` directly (``goal='odometry'``,
+    for planner-only tests) or raw ``goal/pose`` (``goal='pose'``, through the
+    tracker), each switchable with ``send_vehicle`` / ``send_goal``.
+    """
+
+    def __init__(self, vehicle=(0.0, 0.0, 2.0), pad=(-1.0, 1.0, 0.0), pad_velocity=(0, 0, 0),
+                 goal: str = 'odometry', rate_hz: float = 100.0, pose_latency: float = 0.0,
+                 pose_noise: float = 0.0, **kwargs):
+        super().__init__('world', **kwargs)
+        self.vehicle = np.array(vehicle, dtype=float)
+        self.vehicle_yaw = 0.3
+        self.pad0 = np.array(pad, dtype=float)
+        self.pad_velocity = np.array(pad_velocity, dtype=float)
+        self.goal_kind = goal
+        self.pose_latency, self.pose_noise = pose_latency, pose_noise
+        self.rng = np.random.default_rng(7)
+        self.send_vehicle = self.send_goal = True
+        self.follow = True
+        self.t0 = wall_now()
+        self.last_pose_time = None
+        self.pub_vehicle = self.create_publisher(Odometry, 'vehicle/odometry', qos.SENSOR_QOS)
+        self.pub_goal_odom = self.create_publisher(Odometry, 'goal/odometry', qos.SENSOR_QOS)
+        self.pub_pose = self.create_publisher(PoseStamped, 'goal/pose', qos.SENSOR_QOS)
+        self.pub_mode = self.create_publisher(String, 'vehicle/mode', qos.STATE_PUB_QOS)
+        self.create_subscription(MultiDOFJointTrajectory, 'planner/setpoint', self._on_setpoint,
+                                 qos.SETPOINT_QOS)
+        self.create_timer(1.0 / rate_hz, self._tick)
+
+    def pad(self, t: float) -> np.ndarray:
+        return self.pad0 + self.pad_velocity * (t - self.t0)
+
+    def _on_setpoint(self, msg) -> None:
+        if self.follow:
+            self.vehicle = setpoint_from_msg(msg).position
+
+    def _tick(self) -> None:
+        now = self.get_clock().now()
+        t = now.nanoseconds * 1e-9
+        if self.send_vehicle:
+            self.pub_vehicle.publish(odometry_to_msg(
+                now.to_msg(), self.vehicle, yaw_to_quat_xyzw(self.vehicle_yaw), np.zeros(3)))
+        if not self.send_goal:
+            return
+        if self.goal_kind == 'odometry':
+            self.pub_goal_odom.publish(odometry_to_msg(
+                now.to_msg(), self.pad(t), (0.0, 0.0, 0.0, 1.0), self.pad_velocity,
+                child_frame_id='landing_pad'))
+        else:
+            stamp = t - self.pose_latency
+            noise = self.rng.normal(0.0, self.pose_noise, 3) if self.pose_noise else 0.0
+            self.pub_pose.publish(pose_to_msg(stamp, self.pad(stamp) + noise))
+            self.last_pose_time = t
+
+    def send_mode(self, mode: str) -> None:
+        self.pub_mode.publish(String(data=mode))

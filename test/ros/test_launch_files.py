@@ -1,0 +1,95 @@
+"""The launch files, read as source (launch/launch_ros are not installable here).
+
+Each ``Node(...)`` of each launch file must name a console script of setup.py, be
+named like its executable (the key of its parameter file), read parameter files
+that exist in config/ and are keyed by that node name, and override only
+parameters the node declares.
+"""
+
+import ast
+import importlib
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[2]
+EXPECTED = {
+    'companion.launch.py': {'planner_node': 'planner.yaml', 'goal_tracker_node': 'tracker.yaml',
+                            'mavlink_bridge_node': 'bridge.yaml'},
+    'sim.launch.py': {'planner_node': 'planner.yaml', 'goal_tracker_node': 'tracker.yaml',
+                      'dynamics_node': 'dynamics.yaml'},
+}
+MODULES = {'planner_node': 'planner_node', 'goal_tracker_node': 'goal_tracker_node',
+           'mavlink_bridge_node': 'mavlink_bridge_node', 'dynamics_node': 'dynamics_node'}
+
+
+def _console_scripts():
+    tree = ast.parse((ROOT / 'setup.py').read_text())
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Assign) and getattr(node.targets[0], 'id', '') == \
+                'CONSOLE_SCRIPTS':
+            entries = [ast.literal_eval(e) for e in node.value.elts]
+            return {e.split('=')[0].strip(): e.split('=')[1].strip() for e in entries}
+    raise AssertionError('setup.py has no CONSOLE_SCRIPTS list')
+
+
+def _strings(node):
+    return [n.value for n in ast.walk(node) if isinstance(n, ast.Constant)
+            and isinstance(n.value, str)]
+
+
+def _nodes(path: Path):
+    """[{package, executable, name, files, overrides}] of every Node(...) call."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    consts = {t.id: a.value.value for a in tree.body if isinstance(a, ast.Assign)
+              and isinstance(a.value, ast.Constant) for t in a.targets if isinstance(t, ast.Name)}
+
+    def value(node):
+        if isinstance(node, ast.Constant):
+            return node.value
+        return consts.get(node.id) if isinstance(node, ast.Name) else None
+
+    found = []
+    for call in ast.walk(tree):
+        func = getattr(call, 'func', None)
+        if not (isinstance(call, ast.Call) and getattr(func, 'id', getattr(func, 'attr', None))
+                == 'Node'):
+            continue
+        kw = {k.arg: k.value for k in call.keywords}
+        entry = {k: value(kw[k]) if k in kw else None for k in ('package', 'executable', 'name')}
+        params = kw.get('parameters')
+        entry['files'] = [s for s in _strings(params) if s.endswith('.yaml')] if params else []
+        entry['overrides'] = [ast.literal_eval(key) for d in ast.walk(params)
+                              if isinstance(d, ast.Dict) for key in d.keys] if params else []
+        found.append(entry)
+    return found
+
+
+@pytest.mark.parametrize('launch_file', sorted(EXPECTED))
+def test_launch_file_nodes_match_setup_py_and_config(launch_file):
+    path = ROOT / 'launch' / launch_file
+    tree = ast.parse(path.read_text())
+    assert any(isinstance(f, ast.FunctionDef) and f.name == 'generate_launch_description'
+               for f in tree.body)
+    nodes = _nodes(path)
+    assert {n['executable'] for n in nodes} == set(EXPECTED[launch_file])
+    scripts = _console_scripts()
+    for node in nodes:
+        exe = node['executable']
+        assert node['package'] == 'dmp_otsa_ros'
+        assert exe in scripts, f'setup.py CONSOLE_SCRIPTS lacks {exe!r}'
+        assert scripts[exe] == f'dmp_otsa_ros.nodes.{MODULES[exe]}:main'
+        assert node['name'] == exe
+        assert node['files'] == [EXPECTED[launch_file][exe]]
+        config = ROOT / 'config' / node['files'][0]
+        assert config.exists(), f'{config} is missing'
+        assert exe in yaml.safe_load(config.read_text()), f'{config} is not keyed by {exe}'
+        module = importlib.import_module(f'dmp_otsa_ros.nodes.{MODULES[exe]}')
+        declared = {spec.name for spec in module.SPECS} | {'use_sim_time'}
+        assert set(node['overrides']) <= declared, f'{exe}: unknown overrides'
+
+
+def test_setup_py_installs_the_launch_and_config_files():
+    text = (ROOT / 'setup.py').read_text()
+    assert "glob('launch/*.py')" in text and "glob('config/*.yaml')" in text
