@@ -10,6 +10,7 @@ PACKAGE = 'dmp_otsa_ros'
 CONSOLE_SCRIPTS = [
     'planner_node = dmp_otsa_ros.nodes.planner_node:main',
     'goal_tracker_node = dmp_otsa_ros.nodes.goal_tracker_node:main',
+    'mavlink_bridge_node = dmp_otsa_ros.nodes.mavlink_bridge_node:main',
     'reproduce_paper = dmp_otsa_ros.cli.reproduce_paper:main',
 ]
 
@@ -26,7 +27,7 @@ setup(
     ],
     package_data={PACKAGE: []},
     python_requires='>=3.10',
-    install_requires=['numpy', 'pyyaml', 'filterpy', 'pymavlink', 'matplotlib'],
+    install_requires=['numpy', 'pyyaml', 'filterpy', 'pymavlink', 'pyserial', 'matplotlib'],
     extras_require={
         # The ROS 2 Jazzy wheels from PyPI, for a machine without a ROS install.
         'ros': ['ros-jazzy-rclpy', 'ros-jazzy-common-interfaces',

@@ -106,4 +106,10 @@ TOPIC_QOS = {
     'planner/phase': (TELEMETRY_QOS, TELEMETRY_QOS),
     'planner/tau': (TELEMETRY_QOS, TELEMETRY_QOS),
     'vehicle/mode': (STATE_PUB_QOS, STATE_SUB_QOS),
+    'vehicle/guided': (STATE_PUB_QOS, STATE_SUB_QOS),
+    'vehicle/armed': (STATE_PUB_QOS, STATE_SUB_QOS),
+    'vehicle/landed_state': (STATE_PUB_QOS, STATE_SUB_QOS),
+    'vehicle/link': (STATE_PUB_QOS, STATE_SUB_QOS),
+    'vehicle/event': (TELEMETRY_QOS, TELEMETRY_QOS),
+    'vehicle/mocap_pose': (SENSOR_QOS, SENSOR_QOS),
 }

@@ -1,0 +1,197 @@
+"""mavlink_bridge_node on the real middleware, flying the fake ArduCopter over UDP.
+
+The whole loop: planner_node -> planner/setpoint -> bridge -> SET_POSITION_TARGET_LOCAL_NED
+-> simulated vehicle -> LOCAL_POSITION_NED / ATTITUDE_QUATERNION -> bridge ->
+vehicle/odometry -> planner_node. The pad is stationary and published directly as
+goal/odometry. Nodes spin in one SingleThreadedExecutor (the bridge's services are
+coroutines, so waiting for a take-off does not stop the graph).
+"""
+
+import math
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from std_msgs.msg import Bool, String
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import (MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint)
+from geometry_msgs.msg import Transform, Twist
+from nav_msgs.msg import Odometry
+
+from dmp_otsa_ros.nodes.mavlink_bridge_node import MavlinkBridgeNode
+from dmp_otsa_ros.nodes.planner_node import PlannerNode
+from dmp_otsa_ros.ros import qos
+from dmp_otsa_ros.ros.convert import odometry_from_msg, odometry_to_msg
+
+PAD = np.array([0.8, -0.6, 0.0])       # ENU m, on the ground
+# Data timeouts of the planner, loosened from 0.3 s: the test shares 2 cores with others.
+PLANNER = [Parameter('vehicle_timeout', value=1.0), Parameter('goal_timeout', value=1.0)]
+
+
+class Harness(Node):
+    """Publishes the pad's goal/odometry; records the bridge's and planner's topics."""
+
+    def __init__(self, **kwargs):
+        super().__init__('mavlink_test_harness', **kwargs)
+        self.pad = PAD
+        self.status = {}
+        self.events = []
+        self.odometry = []
+        self.planner_states = []
+        self._goal = self.create_publisher(Odometry, 'goal/odometry', qos.SENSOR_QOS)
+        self.setpoints = self.create_publisher(MultiDOFJointTrajectory, 'planner/setpoint',
+                                               qos.SETPOINT_QOS)
+        for topic, kind in (('vehicle/mode', String), ('vehicle/armed', Bool),
+                            ('vehicle/landed_state', String), ('vehicle/link', Bool),
+                            ('vehicle/guided', Bool)):
+            self.create_subscription(kind, topic, self._store(topic), qos.STATE_SUB_QOS)
+        self.create_subscription(String, 'vehicle/event', lambda m: self.events.append(m.data),
+                                 qos.TELEMETRY_QOS)
+        self.create_subscription(String, 'planner/state',
+                                 lambda m: self.planner_states.append(m.data), qos.STATE_SUB_QOS)
+        self.create_subscription(Odometry, 'vehicle/odometry',
+                                 lambda m: self.odometry.append(odometry_from_msg(m)),
+                                 qos.SENSOR_QOS)
+        self.create_timer(0.02, self._publish_goal)
+
+    def _store(self, topic):
+        def store(msg):
+            self.status[topic] = msg.data
+        return store
+
+    def _publish_goal(self):
+        self._goal.publish(odometry_to_msg(self.get_clock().now(), self.pad, (0, 0, 0, 1),
+                                           (0, 0, 0), child_frame_id='landing_pad'))
+
+
+class Graph:
+    """One context, one executor, the nodes of one test."""
+
+    def __init__(self):
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.nodes = []
+
+    def add(self, node):
+        self.executor.add_node(node)
+        self.nodes.append(node)
+        return node
+
+    def spin_until(self, predicate, timeout=10.0) -> bool:
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                return False
+            self.executor.spin_once(timeout_sec=0.005)
+        return True
+
+    def call(self, node, service, timeout=30.0):
+        client = node.create_client(Trigger, service)
+        assert self.spin_until(client.service_is_ready, 5.0), f'{service} not available'
+        future = client.call_async(Trigger.Request())
+        assert self.spin_until(future.done, timeout), f'{service} did not answer'
+        node.destroy_client(client)
+        return future.result()
+
+    def close(self):
+        for node in self.nodes:
+            self.executor.remove_node(node)
+            node.destroy_node()
+        self.executor.shutdown()
+        rclpy.try_shutdown(context=self.context)
+
+
+@pytest.fixture
+def graph():
+    g = Graph()
+    yield g
+    g.close()
+
+
+def bridge_node(graph, peer, **params):
+    overrides = [Parameter('fcu_url', value=peer.url)]
+    overrides += [Parameter(k, value=v) for k, v in params.items()]
+    return graph.add(MavlinkBridgeNode(context=graph.context, parameter_overrides=overrides))
+
+
+def test_whole_landing_ends_on_the_pad(graph, peer):
+    """takeoff service -> planner/start -> DMP-OTSA landing -> on_done LAND -> disarmed."""
+    # setpoint_timeout loosened from 0.3 s like the planner's timeouts (a shared CPU)
+    bridge = bridge_node(graph, peer, takeoff_height=1.5, setpoint_timeout=1.0)
+    planner = graph.add(PlannerNode(context=graph.context, parameter_overrides=PLANNER))
+    harness = graph.add(Harness(context=graph.context))
+    assert graph.spin_until(lambda: harness.status.get('vehicle/link') is True
+                            and harness.odometry, 5.0)
+    response = graph.call(harness, 'vehicle/takeoff')
+    assert response.success, response.message
+    assert harness.odometry[-1].position[2] > 1.3
+    assert graph.spin_until(lambda: harness.planner_states[-1:] == ['WAITING'], 5.0)
+    response = graph.call(harness, 'planner/start')
+    assert response.success, response.message
+    assert graph.spin_until(lambda: harness.planner_states[-1:] == ['DONE'], 20.0), \
+        (harness.planner_states, harness.events)
+    assert graph.spin_until(lambda: not peer.armed, 8.0), harness.events   # LAND disarmed
+    final = peer.enu_position()
+    assert np.linalg.norm(final[:2] - PAD[:2]) < 0.05, final     # m
+    assert abs(final[2] - PAD[2]) < 0.02
+    assert bridge.bridge.counters.values.get('forwarded', 0) > 200
+    assert peer.rejected == []
+    assert graph.spin_until(lambda: harness.status.get('vehicle/landed_state') == 'ON_GROUND'
+                            and harness.status.get('vehicle/armed') is False, 3.0)
+    assert planner.state.value == 'DONE'
+
+
+def test_pilot_takeover_aborts_and_land_service(graph, peer):
+    bridge = bridge_node(graph, peer, setpoint_timeout=0.5)
+    graph.add(PlannerNode(context=graph.context, parameter_overrides=PLANNER))
+    harness = graph.add(Harness(context=graph.context))
+    peer.hover_guided((0.0, 0.0, 1.5))
+    assert graph.spin_until(lambda: harness.status.get('vehicle/guided') is True, 5.0)
+    assert graph.spin_until(lambda: harness.planner_states[-1:] == ['WAITING'], 5.0)
+    assert graph.call(harness, 'planner/start').success
+    assert graph.spin_until(lambda: len(peer.setpoints) > 20, 3.0)
+    peer.pilot_set_mode('LOITER')                    # the pilot's mode switch
+    assert graph.spin_until(lambda: harness.planner_states[-1:] == ['ABORTED'], 3.0)
+    assert harness.status['vehicle/mode'] == 'LOITER'
+    assert harness.status['vehicle/guided'] is False
+    # until its next heartbeat (1 Hz) ArduPilot ignores the setpoints; then none are sent
+    graph.spin_until(lambda: False, 0.1)          # what was already on the wire arrives
+    n = len(peer.setpoints) + peer.ignored_setpoints
+    graph.spin_until(lambda: False, 0.5)
+    assert len(peer.setpoints) + peer.ignored_setpoints == n
+    response = graph.call(harness, 'vehicle/land')
+    assert response.success and 'LAND' in response.message
+    assert peer.mode == 9
+    assert bridge.bridge.status().mode == 'LAND'
+
+
+def test_malformed_setpoints_refused_and_parameters_checked(graph, peer):
+    bridge = bridge_node(graph, peer)
+    harness = graph.add(Harness(context=graph.context))
+    peer.hover_guided((0.0, 0.0, 1.5))
+    assert graph.spin_until(lambda: harness.status.get('vehicle/guided') is True, 5.0)
+    tf = Transform()
+    tf.translation.x, tf.translation.y, tf.translation.z = 0.0, math.nan, 1.5
+    tf.rotation.w = 1.0
+    msg = MultiDOFJointTrajectory()
+    msg.header.frame_id = 'map'
+    msg.points = [MultiDOFJointTrajectoryPoint(transforms=[tf], velocities=[Twist()],
+                                               accelerations=[Twist()])]
+    harness.setpoints.publish(msg)
+    assert graph.spin_until(
+        lambda: bridge.bridge.counters.values.get('refused_malformed', 0) >= 1, 3.0)
+    assert peer.setpoints == []
+    result = bridge.set_parameters([Parameter('max_speed_xy', value=100.0)])[0]
+    assert not result.successful and 'max_speed_xy' in result.reason
+    result = bridge.set_parameters([Parameter('fcu_url', value='udpin:127.0.0.1:1')])[0]
+    assert not result.successful and 'restart' in result.reason
+    result = bridge.set_parameters([Parameter('max_speed_xy', value=1.5)])[0]
+    assert result.successful and bridge.bridge.limits.max_speed_xy == 1.5
+    with pytest.raises(ValueError, match="'setpoint_timeout'"):
+        MavlinkBridgeNode(context=graph.context, parameter_overrides=[
+            Parameter('fcu_url', value=peer.url), Parameter('setpoint_timeout', value=50.0)])
