@@ -1,0 +1,170 @@
+"""landing_sim: the whole graph on the simulated airframe, one scenario, a result.
+
+::
+
+    landing_sim [--scenario NAME|PATH] [--mode otsa|noa] [--out DIR] [--json]
+                [--realtime | --speed K] [--timeout S] [--seed N] [--namespace NS]
+                [--executor single|events] [--quiet]
+
+runs ``planner_node``, ``goal_tracker_node`` and ``dynamics_node`` (and a topic
+log) in one process on one executor (:mod:`dmp_otsa_ros.cli.sim_graph` says why),
+on a scenario of ``config/scenarios/`` -- by default ``ivc_moving_goal``, the
+paper's moving pad with a push (Section IV-C). It starts the maneuver the way
+the scenario says, prints one progress line per simulated second, the outcome,
+and writes to ``--out`` (default ``out/landing_sim``):
+
+* ``landing_sim.png`` -- 3-D path with the pad path and the setpoints; position,
+  phase s and tau over time, pushes shaded;
+* ``topics/<topic>.csv`` -- every message of every topic (``t_rx`` = arrival time
+  on the simulated clock, then the message's fields; ENU, SI);
+* ``truth.csv`` -- the simulator's ground truth every tick;
+* ``result.json`` -- the result object.
+
+``--json`` ends the output with that object on one line. Exit status 0 when the
+run finished (landed or not: see ``"landed"``), 1 on an error (bad scenario,
+bad arguments, a node refusing its parameters), 2 when ``--timeout`` (wall
+seconds) ran out first.
+
+DDS stays on this machine: unless already set, ``ROS_AUTOMATIC_DISCOVERY_RANGE``
+is set to ``LOCALHOST`` and ``ROS_DOMAIN_ID`` to one of the process's own,
+before rclpy is imported.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+
+__all__ = ['main']
+
+DEFAULT_SCENARIO = 'ivc_moving_goal'
+DEFAULT_SPEED = 10.0
+
+
+def _environment() -> None:
+    """Keep DDS on localhost and on a domain of our own (before rclpy is imported)."""
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
+
+
+def _positive(text: str) -> float:
+    value = float(text)
+    if not (value > 0.0 and value < float('inf')):
+        raise argparse.ArgumentTypeError(f'{text!r} is not a positive number')
+    return value
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog='landing_sim', description='Land the simulated quadrotor with the ROS 2 graph '
+        '(planner_node, goal_tracker_node, dynamics_node) on one scenario.')
+    p.add_argument('--scenario', default=DEFAULT_SCENARIO,
+                   help='scenario name in config/scenarios/ or a YAML path '
+                   f'(default {DEFAULT_SCENARIO}: the paper\'s moving pad with a push)')
+    p.add_argument('--mode', choices=('otsa', 'noa'), default='otsa',
+                   help='DMP-OTSA or the DMP-NOA baseline (default otsa)')
+    p.add_argument('--out', default=os.path.join('out', 'landing_sim'),
+                   help='directory for the plot and the logs (default out/landing_sim)')
+    p.add_argument('--json', action='store_true', help='end with one JSON line of results')
+    speed = p.add_mutually_exclusive_group()
+    speed.add_argument('--realtime', action='store_true',
+                       help='run on the system clock in real time (no /clock)')
+    speed.add_argument('--speed', type=_positive, default=DEFAULT_SPEED, metavar='K',
+                       help='simulated time at up to K x real time, lock-step with the planner '
+                       f'(default {DEFAULT_SPEED:g}; the machine sets the real limit)')
+    p.add_argument('--timeout', type=_positive, default=120.0, metavar='S',
+                   help='give up after S wall-clock seconds (default 120)')
+    p.add_argument('--seed', type=int, default=None, help="random draws' seed "
+                   "(default: the scenario's)")
+    p.add_argument('--executor', choices=('single', 'events'), default='single',
+                   help="'single': rclpy's SingleThreadedExecutor, as the nodes' main() use "
+                   "(default); 'events': rclpy.experimental.EventsExecutor, faster")
+    p.add_argument('--namespace', default=None, help='run the graph under this namespace')
+    p.add_argument('--quiet', action='store_true',
+                   help='no progress lines, node logs only from warnings up')
+    return p
+
+
+def _fmt(value, spec: str, unit: str = '') -> str:
+    return '-' if value is None else f'{value:{spec}}{unit}'
+
+
+def _progress_line(f: dict) -> str:
+    return (f"t={f['t']:6.1f} s  {f['state']:8s}  s={_fmt(f['s'], '.3f'):>5s}  "
+            f"tau={_fmt(f['tau'], '.2f', ' s'):>7s}  error={_fmt(f['error'], '.3f', ' m'):>7s}"
+            f"  pad {f['pad_distance']:.2f} m")
+
+
+def _outcome_text(r: dict) -> str:
+    cm = (lambda v: '-' if v is None else f'{100 * v:.1f} cm')
+    head = {'done': 'DONE (the phase reached s_end)', 'aborted': 'ABORTED',
+            'timeout': 'TIMEOUT'}.get(r['outcome'], r['outcome'])
+    lines = [f"outcome: {head}: {r['reason']}",
+             f"landed on the pad: {'yes' if r['landed'] else 'no'}"
+             + (f" ({r['landed_on']})" if r['landed_on'] and not r['landed'] else ''),
+             f"final error {cm(r['final_error_m'])} (horizontal {cm(r['final_error_xy_m'])}),"
+             f" touchdown error {cm(r['touchdown_error_m'])}",
+             f"maneuver {_fmt(r['duration_s'], '.2f', ' s')} after a wait of "
+             f"{_fmt(r['wait_s'], '.2f', ' s')}; max tracking error "
+             f"{cm(r['max_tracking_error_m'])}, max tau {_fmt(r['max_tau_s'], '.1f', ' s')}",
+             f"simulated {r['sim_time_s']:.1f} s in {_fmt(r['wall_time_s'], '.1f', ' s')} "
+             f"(x{_fmt(r['speedup'], '.1f')}), lockstep misses {r['lockstep_misses']}"]
+    return '\n'.join(lines)
+
+
+def main(argv=None) -> int:
+    """Run one scenario through the graph; see the module docstring for the exit status."""
+    args = _parser().parse_args(argv)
+    _environment()
+    import rclpy
+
+    from dmp_otsa_ros.cli.sim_graph import SimGraph
+
+    speed = None if args.realtime else args.speed
+    say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
+    context = rclpy.Context()
+    rclpy.init(context=context, args=['--ros-args', '--log-level', 'warn'] if args.quiet
+               else None)
+    graph = None
+    try:
+        try:
+            graph = SimGraph(args.scenario, args.mode, speed, context=context,
+                             namespace=args.namespace, seed=args.seed, executor=args.executor,
+                             progress=lambda f: say(_progress_line(f)))
+        except ValueError as exc:
+            print(f'landing_sim: error: {exc}', file=sys.stderr)
+            return 1
+        sc = graph.scenario
+        say(f"landing_sim: scenario {sc.name} ({graph.path}), mode {args.mode}, "
+            + ('real time' if speed is None else f'simulated time up to x{speed:g} (lockstep)')
+            + f'\n  {sc.description}')
+        try:
+            result = graph.run(timeout=args.timeout)
+        except RuntimeError as exc:          # e.g. the simulated state became non-finite
+            print(f'landing_sim: error: {exc}', file=sys.stderr)
+            return 1
+        print(_outcome_text(result), flush=True)
+        wall0 = time.monotonic()
+        paths = graph.write(args.out)
+        with open(os.path.join(args.out, 'result.json'), 'w', encoding='utf-8') as f:
+            json.dump(result, f, indent=2)
+        print(f'wrote {os.path.join(args.out, "landing_sim.png")}, {len(paths) - 2} topic '
+              f'CSVs in {os.path.join(args.out, "topics")}, truth.csv, result.json '
+              f'({time.monotonic() - wall0:.1f} s)', flush=True)
+        if args.json:
+            print(json.dumps(result), flush=True)
+        return 2 if result['outcome'] == 'timeout' else 0
+    except KeyboardInterrupt:
+        print('landing_sim: interrupted', file=sys.stderr)
+        return 130
+    finally:
+        if graph is not None:
+            graph.close()
+        rclpy.try_shutdown(context=context)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,116 @@
+"""The whole graph over real DDS: planner_node + goal_tracker_node + dynamics_node.
+
+The airframe is the simulated quadrotor (dynamics_node) on simulated time in
+lock-step with the planner, so these runs are repeatable. ``lockstep_timeout`` is
+raised so that a busy machine slows the runs down instead of changing them.
+"""
+
+import numpy as np
+import pytest
+import rclpy
+import yaml
+from helpers import Graph, Recorder
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from dmp_otsa_ros.cli.sim_graph import SimGraph
+from dmp_otsa_ros.nodes.dynamics_node import DynamicsNode
+from dmp_otsa_ros.nodes.goal_tracker_node import GoalTrackerNode
+from dmp_otsa_ros.nodes.planner_node import PlannerNode
+from dmp_otsa_ros.ros import qos
+from dmp_otsa_ros.ros.convert import odometry_from_msg
+
+PAD = np.array([-1.0, 1.0, 0.0])
+PATIENT = {'lockstep_timeout': 10.0}    # s (wall): never skip a planner tick in a test
+
+
+@pytest.fixture
+def graph():
+    with Graph() as g:
+        yield g
+
+
+@pytest.fixture
+def context():
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+def _run(context, scenario, mode='otsa', **kwargs):
+    g = SimGraph(scenario, mode, 10.0, context=context, dynamics_overrides=PATIENT, **kwargs)
+    try:
+        return g, g.run(timeout=90.0)
+    finally:
+        g.close()
+
+
+def _stationary_scenario(tmp_path, **planner) -> str:
+    path = tmp_path / 'stationary.yaml'
+    path.write_text(yaml.safe_dump({
+        'name': 'stationary', 'description': 'hover at [0, 0, 2], land on [-1, 1, 0]',
+        'vehicle': {'start': [0.0, 0.0, 2.0]}, 'pad': {'start': PAD.tolist()},
+        'limits': {'hold_after_done': 2.0}, 'planner': planner}))
+    return str(path)
+
+
+def test_stationary_landing_through_the_graph_ends_done_within_5cm(graph):
+    sim = [Parameter('use_sim_time', value=True)]
+    dyn = graph.add(DynamicsNode(context=graph.context, parameter_overrides=[
+        Parameter('scenario', value='none'), Parameter('pad_start', value=PAD.tolist()),
+        Parameter('publish_clock', value=True), Parameter('real_time_factor', value=10.0),
+        Parameter('lockstep_timeout', value=10.0)]))
+    graph.add(PlannerNode(context=graph.context, parameter_overrides=sim))
+    graph.add(GoalTrackerNode(context=graph.context, parameter_overrides=sim))
+    rec = graph.add(Recorder(context=graph.context, parameter_overrides=sim))
+    odom = []
+    probe = graph.add(Node('odometry_probe', context=graph.context))
+    probe.create_subscription(Odometry, 'vehicle/odometry', odom.append, qos.SENSOR_QOS)
+    assert graph.spin_until(lambda: rec.state == 'WAITING', 20.0)
+    assert graph.call(rec, 'planner/start').success
+    assert graph.spin_until(lambda: rec.state == 'DONE', 60.0)
+    vehicle = odometry_from_msg(odom[-1]).position          # when DONE came out
+    assert np.linalg.norm(vehicle - PAD) < 0.05
+    stamps = np.array([sp.stamp for _, sp, _ in rec.setpoints])
+    assert {frame for _, _, frame in rec.setpoints} == {'map'}
+    assert np.allclose(np.diff(stamps), 0.01, atol=1e-9)    # lock-step: every 100 Hz tick
+    assert dyn.lockstep_misses == 0
+
+
+def test_moving_pad_with_a_push_lands_on_the_pad(context):
+    g, r = _run(context, 'ivc_moving_goal')                 # paper Section IV-C
+    assert r['outcome'] == 'done' and r['landed'] and r['landed_on'] == 'pad'
+    assert r['final_error_xy_m'] < 0.3                      # within the 0.6 m wide pad
+    assert len(r['pushes']) == 1 and r['pushes'][0][1] - r['pushes'][0][0] == \
+        pytest.approx(2.0, abs=0.02)
+    assert r['max_tau_s'] > 2.0 * g.log.rows['planner/tau'][0][1]   # OTSA slowed down
+    states = [s for _, s in g.events]
+    assert states[-3:] == ['WAITING', 'LANDING', 'DONE']
+    assert 7.0 < r['wait_s'] < 8.0                          # the pad reached [-1, 0, 0]
+
+
+def test_the_push_costs_noa_more_than_otsa(context):
+    errors = {mode: _run(context, 'ivb_impulse', mode)[1]['final_error_m']
+              for mode in ('otsa', 'noa')}                  # paper Section IV-B, Fig. 3
+    assert errors['otsa'] < 0.05 and errors['noa'] > 2.0 * errors['otsa']
+
+
+def test_whole_graph_under_a_namespace(context, tmp_path):
+    g = SimGraph(_stationary_scenario(tmp_path, demo_duration=2.0), 'otsa', 10.0,
+                 context=context, namespace='/uav1', dynamics_overrides=PATIENT)
+    try:
+        r = g.run(timeout=60.0)
+        assert {n.get_namespace() for n in (g.planner, g.tracker, g.dynamics)} == {'/uav1'}
+        names = dict(g.log.get_topic_names_and_types())
+        for topic in ('goal/pose', 'goal/odometry', 'vehicle/odometry', 'planner/setpoint',
+                      'planner/state', 'planner/phase'):
+            assert '/uav1/' + topic in names and '/' + topic not in names
+        assert '/clock' in names
+        services = dict(g.log.get_service_names_and_types())
+        assert '/uav1/planner/start' in services and '/uav1/sim/reset' in services
+    finally:
+        g.close()
+    assert r['outcome'] == 'done' and r['landed']
+    assert r['final_error_m'] < 0.15        # a fast (tau_d = 2 s) maneuver: looser
