@@ -30,6 +30,9 @@ def test_streams_requested_targets_learnt_odometry_enu(peer, make_bridge):
     peer.hover_guided((2.0, 1.0, 1.5), yaw=0.0)          # ENU: east 2, north 1, up 1.5
     rec.connect()
     assert (rec.bridge.link.target_system, rec.bridge.link.target_component) == (1, 1)
+    streams = (mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED, mav.MAVLINK_MSG_ID_ATTITUDE_QUATERNION,
+               mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE)
+    assert rec.run_until(lambda: all(m in peer.intervals for m in streams), 3.0), peer.intervals
     assert peer.intervals[mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED] == pytest.approx(0.02)
     assert peer.intervals[mav.MAVLINK_MSG_ID_ATTITUDE_QUATERNION] == pytest.approx(0.02)
     assert peer.intervals[mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE] == pytest.approx(0.2)

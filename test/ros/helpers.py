@@ -89,18 +89,27 @@ def wall_now() -> float:
     return time.time()
 
 
-def assert_no_jump(setpoints) -> None:
+def assert_no_jump(setpoints, max_gap: float = 0.05) -> None:
     """Each position step is what the velocity setpoints integrate to (trapezoid).
 
-    The tolerance, 5 mm + 3 m/s^2 * dt^2, grows with the gap ``dt`` between two
-    setpoints (a late tick on a loaded machine) like the trapezoid's error on a
-    maneuver of a few m/s^2; a jump of the path is centimetres in one tick.
+    Checked on every pair of setpoints at most ``max_gap`` apart, with a tolerance
+    of 5 mm + 3 m/s^2 * dt^2 (the trapezoid's error on a maneuver of a few m/s^2);
+    a jump of the path is centimetres in one tick. A longer gap (a late tick on a
+    loaded machine) is integrated by the planner in sub-steps that two end points
+    cannot check; such gaps must stay rare (at most 1 pair in 10).
     """
-    for a, b in zip(setpoints, setpoints[1:]):
+    pairs = list(zip(setpoints, setpoints[1:]))
+    checked = 0
+    for a, b in pairs:
         dt = b.stamp - a.stamp
+        if dt > max_gap:
+            continue
+        checked += 1
         misfit = np.linalg.norm(b.position - a.position - 0.5 * (a.velocity + b.velocity) * dt)
         assert misfit < 0.005 + 3.0 * dt ** 2, (
             f'setpoint jump of {misfit:.4f} m over {dt:.3f} s at {a.position} -> {b.position}')
+    assert checked >= 0.9 * len(pairs), f'only {checked} of {len(pairs)} setpoint gaps <= ' \
+        f'{max_gap} s'
 
 
 class Recorder(Node):
