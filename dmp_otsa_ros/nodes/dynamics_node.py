@@ -33,11 +33,9 @@ import math
 import sys
 import time
 
-import rclpy
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -51,6 +49,7 @@ from dmp_otsa_ros.ros import qos
 from dmp_otsa_ros.ros.convert import ns_to_time, odometry_to_msg, pose_to_msg, setpoint_from_msg
 from dmp_otsa_ros.ros.parameters import NodeParameters
 from dmp_otsa_ros.sim.world import SimWorld
+from dmp_otsa_ros.ros.spin import run_node
 
 __all__ = ['SPECS', 'DynamicsNode', 'main']
 
@@ -233,21 +232,7 @@ class DynamicsNode(Node):
 
 def main(args=None):
     """Run dynamics_node until shutdown; exit status 1 on a refused parameter or scenario."""
-    rclpy.init(args=args)
-    try:
-        node = DynamicsNode()
-    except ValueError as exc:
-        rclpy.logging.get_logger('dynamics_node').fatal(f'refusing to start: {exc}')
-        rclpy.try_shutdown()
-        return 1
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(DynamicsNode, 'dynamics_node', args)
 
 
 if __name__ == '__main__':

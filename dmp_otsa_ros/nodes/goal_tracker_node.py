@@ -23,10 +23,8 @@ from __future__ import annotations
 import sys
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from dmp_otsa_ros.core.frames import yaw_to_quat_xyzw
@@ -35,6 +33,7 @@ from dmp_otsa_ros.core.tracking import TRACKER_PARAM_SPECS, GoalTracker, Tracker
 from dmp_otsa_ros.ros import qos
 from dmp_otsa_ros.ros.convert import GOAL_CHILD_FRAME, WORLD_FRAME, odometry_to_msg, pose_from_msg
 from dmp_otsa_ros.ros.parameters import NodeParameters
+from dmp_otsa_ros.ros.spin import run_node
 
 NODE_SPECS = (
     ParamSpec('publish_rate_hz', 50.0, 'float', 'rate of goal/odometry', 1.0, 1000.0,
@@ -144,21 +143,7 @@ class GoalTrackerNode(Node):
 
 def main(args=None):
     """Run goal_tracker_node until shutdown; exit status 1 on a refused parameter."""
-    rclpy.init(args=args)
-    try:
-        node = GoalTrackerNode()
-    except ValueError as exc:
-        rclpy.logging.get_logger('goal_tracker_node').fatal(f'refusing to start: {exc}')
-        rclpy.try_shutdown()
-        return 1
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(GoalTrackerNode, 'goal_tracker_node', args)
 
 
 if __name__ == '__main__':

@@ -26,10 +26,8 @@ from __future__ import annotations
 import sys
 import time
 
-import rclpy
 from geometry_msgs.msg import PoseStamped
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
@@ -44,6 +42,7 @@ from dmp_otsa_ros.ros.convert import odometry_to_msg, pose_from_msg, setpoint_fr
 from dmp_otsa_ros.ros.parameters import NodeParameters, descriptor_from_spec
 from dmp_otsa_ros.ros.vehicle_status import (EVENT_QOS, EVENT_TOPIC, STATUS_TOPICS,
                                              event_message, status_messages)
+from dmp_otsa_ros.ros.spin import run_node
 
 KEY_SPEC = BRIDGE_PARAM_SPECS['signing_key_file']   # may be '' (NodeParameters wants text)
 SPECS = tuple(s for s in BRIDGE_PARAM_SPECS.values() if s is not KEY_SPEC)
@@ -187,21 +186,8 @@ class MavlinkBridgeNode(Node):
 
 def main(args=None):
     """Run mavlink_bridge_node until shutdown; exit status 1 if it cannot start."""
-    rclpy.init(args=args)
-    try:
-        node = MavlinkBridgeNode()
-    except (ValueError, RuntimeError, OSError) as exc:
-        rclpy.logging.get_logger('mavlink_bridge_node').fatal(f'refusing to start: {exc}')
-        rclpy.try_shutdown()
-        return 1
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(MavlinkBridgeNode, 'mavlink_bridge_node', args,
+                    refusals=(ValueError, RuntimeError, OSError))
 
 
 if __name__ == '__main__':

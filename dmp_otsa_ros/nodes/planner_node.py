@@ -24,9 +24,7 @@ from __future__ import annotations
 
 import sys
 
-import rclpy
 from nav_msgs.msg import Odometry
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from std_msgs.msg import Bool, Float64, String
 from std_srvs.srv import Trigger
@@ -39,6 +37,7 @@ from dmp_otsa_ros.ros import qos
 from dmp_otsa_ros.ros.convert import (float64_msg, odometry_from_msg, setpoint_to_msg,
                                       string_msg)
 from dmp_otsa_ros.ros.parameters import NodeParameters
+from dmp_otsa_ros.ros.spin import run_node
 
 SPECS = tuple(PLANNER_PARAM_SPECS.values()) + tuple(SUPERVISOR_PARAM_SPECS.values())
 
@@ -175,21 +174,7 @@ class PlannerNode(Node):
 
 def main(args=None):
     """Run planner_node until shutdown; exit status 1 on a refused parameter."""
-    rclpy.init(args=args)
-    try:
-        node = PlannerNode()
-    except ValueError as exc:
-        rclpy.logging.get_logger('planner_node').fatal(f'refusing to start: {exc}')
-        rclpy.try_shutdown()
-        return 1
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(PlannerNode, 'planner_node', args)
 
 
 if __name__ == '__main__':
