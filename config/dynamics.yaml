@@ -16,6 +16,7 @@ dynamics_node:
     lockstep_timeout: 0.1      # s (wall), longest such wait
     setpoint_rate_hz: 100.0    # Hz, the planner's rate_hz (lockstep expects one setpoint per 1/rate)
     setpoint_timeout: 3.0      # s, then hold the last setpoint position (GUID_TIMEOUT)
+    on_done: "land"            # after the planner's DONE: "land" (ArduPilot LAND mode) or "none"
     frame_id: "map"
     child_frame_id: "base_link"
     # The world when scenario is "none"

@@ -170,10 +170,12 @@ class TopicLog(Node):
         return paths
 
 
-#: A vehicle at most this high above the pad's top, over the pad and not moving
-#: vertically (< 0.1 m/s) after DONE rests on its landing gear: landed. (The
-#: planner's DONE hold follows the pad at its own height, which the simulated
-#: contact, reached only at z <= the top, approaches but never quite touches.)
+#: With dynamics_node's ``on_done: none``, a vehicle at most this high above the
+#: pad's top, over the pad and not moving vertically (< 0.1 m/s) after DONE rests on
+#: its landing gear: landed. (The planner's DONE hold follows the pad at its own
+#: height, which the simulated contact, reached only at z <= the top, approaches but
+#: never quite touches.) With ``on_done: land`` (the default) the LAND descent ends
+#: in a real touchdown instead.
 CONTACT_TOLERANCE = 0.01   # m
 
 TRUTH_COLUMNS = ['stamp', 'sim_time', 'x', 'y', 'z', 'vx', 'vy', 'vz', 'pad_x', 'pad_y',
@@ -316,7 +318,10 @@ class SimGraph:
         elif state == 'ABORTED' and w.time - self._end_world >= 1.0:
             self._finish('aborted', self.planner.supervisor.reason)
         elif state == 'DONE':
-            if self._contact is None and (w.landed or self._resting_on_pad()):
+            # With dynamics_node's on_done: land the descent ends in a real touchdown;
+            # with on_done: none the vehicle rests in the planner's hold at the pad.
+            resting = not w.landing and self._resting_on_pad()
+            if self._contact is None and (w.landed or resting):
                 q = w.quad
                 self._contact = ((q.touchdown_time, q.touchdown_position) if w.landed else
                                  (w.time, w.position))

@@ -36,6 +36,9 @@ SPECS = (
               10.0, unit='s'),
     ParamSpec('setpoint_rate_hz', 100.0, 'float', "lockstep: the planner's rate_hz", 1.0,
               1000.0, unit='Hz'),
+    ParamSpec('on_done', 'land', 'choice', "after planner/state DONE: 'land' descends as "
+              "ArduPilot's LAND mode (the bridge's on_done), 'none' keeps the planner's hold",
+              choices=('land', 'none')),
     ParamSpec('setpoint_timeout', 3.0, 'float', 'no setpoint this long: hold the last position',
               0.01, 60.0, unit='s'),
     ParamSpec('frame_id', WORLD_FRAME, 'string', 'world frame (ENU) of odometry and poses'),

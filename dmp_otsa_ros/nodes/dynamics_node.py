@@ -14,7 +14,10 @@ guided mode it holds the start position until a setpoint arrives, and holds the
 last setpoint position (velocity and acceleration 0) once none came for
 ``setpoint_timeout`` s (ArduCopter's GUID_TIMEOUT, 3 s by default). The
 disturbance clock starts when ``planner/state`` turns LANDING; ``planner/phase``
-starts the phase-triggered pushes. ``sim/reset`` (std_srvs/Trigger) rebuilds the
+starts the phase-triggered pushes. When it turns DONE, ``on_done: land`` flies the
+descent of ArduPilot's LAND mode to touchdown (as mavlink_bridge_node's ``on_done``
+asks the real autopilot to) and the planner's setpoints are ignored until the next
+LANDING. ``sim/reset`` (std_srvs/Trigger) rebuilds the
 world from the current parameters (the clock goes on).
 
 Time. ``publish_clock: false``: ticks follow the node clock and the physics
@@ -55,7 +58,8 @@ __all__ = ['SPECS', 'DynamicsNode', 'main']
 
 CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 #: Parameters a runtime change applies to at once; the others at the next sim/reset.
-LIVE = frozenset({'real_time_factor', 'lockstep', 'lockstep_timeout', 'setpoint_timeout'})
+LIVE = frozenset({'real_time_factor', 'lockstep', 'lockstep_timeout', 'setpoint_timeout',
+                  'on_done'})
 
 
 class DynamicsNode(Node):
@@ -94,7 +98,7 @@ class DynamicsNode(Node):
         self.world = SimWorld.from_scenario(self.scenario, seed)
         self.sensor = self.scenario.make_sensor(self.world.pad, seed)
         self.state = None
-        self._sp_ns = self._sp_rx = None
+        self._sp_ns = self._sp_rx = self._last_sp = None
         self._sp_dead = False
         self._sp_period = round(1e9 / c['setpoint_rate_hz'])
         self._blocked_since = None
@@ -140,7 +144,9 @@ class DynamicsNode(Node):
             self.get_logger().warning(f'planner/setpoint refused: {exc}',
                                       throttle_duration_sec=1.0)
             return
-        self.world.set_setpoint(sp.position, sp.velocity, sp.acceleration, sp.yaw)
+        self._last_sp = sp
+        if not self.world.landing:       # in LAND mode the autopilot ignores guided targets
+            self.world.set_setpoint(sp.position, sp.velocity, sp.acceleration, sp.yaw)
         self._sp_ns = max(sp.stamp_ns, self._sp_ns or 0)
         self._sp_rx, self._hold, self._sp_dead = self.world.time, False, False
         if self._blocked_since is not None and not self._owed():
@@ -154,9 +160,14 @@ class DynamicsNode(Node):
 
     def _on_state(self, msg: String) -> None:
         if msg.data == 'LANDING' and self.state != 'LANDING':
+            self.world.cancel_land()
             self.world.start_maneuver()
             # setpoints are due from the planner's next tick on (lockstep)
             self._sp_ns, self._sp_dead = max(self.sim_ns, self._sp_ns or 0), False
+        if msg.data == 'DONE' and self.state != 'DONE' and self.cfg['on_done'] == 'land' \
+                and self._last_sp is not None:
+            self.world.land(self._last_sp.position, self._last_sp.yaw)
+            self.get_logger().info('planner DONE: descending as ArduPilot LAND mode')
         self.state = msg.data
 
     # -- ticks ----------------------------------------------------------------------------
@@ -206,6 +217,8 @@ class DynamicsNode(Node):
 
     def _step(self, dt: float, stamp, now_s: float) -> None:
         w, c = self.world, self.cfg
+        if w.landing and not w.landed:
+            w.land_tick(dt)
         n = max(1, math.ceil(dt * c['physics_hz'] - 1e-9))
         for _ in range(n):
             w.step(dt / n)

@@ -43,9 +43,6 @@ __all__ = ['RunResult', 'run_scenario', 'planner_for']
 
 _PLANNERS: dict = {}
 
-#: Descent speed after the maneuver (m/s): ArduPilot LAND_SPEED default, 50 cm/s.
-LAND_SPEED = 0.5
-
 
 def planner_for(params) -> LandingPlanner:
     """Return a (cached) planner for ``params``: the DMP is fitted once per parameter set."""
@@ -231,16 +228,10 @@ def run_scenario(scenario, mode: str = 'otsa', seed: int | None = None, *,
         # ArduPilot's LAND mode would, descending at LAND_SPEED while keeping the
         # final setpoint's place relative to the (possibly moving) pad.
         reason = f'phase reached s_end = {params.s_end:g}'
-        offset = out.position - world.pad_position()
-        z = float(out.position[2])
+        world.land(out.position, out.yaw)
         hold_end = world.time + scenario.hold_after_done
         while not world.landed and world.time < hold_end:
-            z -= LAND_SPEED * dt_plan
-            sp = world.pad_position() + offset
-            sp[2] = max(z, world.pad.height - 0.5)
-            vel = world.pad_velocity()
-            vel[2] = -LAND_SPEED
-            world.set_setpoint(sp, vel, yaw=out.yaw)
+            sp, vel = world.land_tick(dt_plan)
             for _ in range(n_sub):
                 world.step(h)
             rec.add(world.time - t_start, world, sp, vel, out.s, out.tau, out.tau_g,

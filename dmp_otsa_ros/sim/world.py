@@ -25,7 +25,10 @@ from .disturbances import DisturbanceModel
 from .pad import LandingPad, PadPath
 from .quadrotor import Quadrotor, QuadrotorParams
 
-__all__ = ['SimWorld']
+__all__ = ['SimWorld', 'LAND_SPEED']
+
+#: Descent speed of ArduPilot's LAND mode (m/s): LAND_SPEED default, 50 cm/s.
+LAND_SPEED = 0.5
 
 
 class SimWorld:
@@ -56,6 +59,7 @@ class SimWorld:
         self.maneuver_start_time = None
         self.phase = None
         self.external_force = (0.0, 0.0, 0.0)
+        self._land = None              # (offset to the pad, target z, yaw) in LAND mode
 
     @classmethod
     def from_scenario(cls, scenario, seed: int | None = None,
@@ -86,6 +90,37 @@ class SimWorld:
             return
         self.phase = float(s)
         self.disturbances.update(self.time - self.maneuver_start_time, self.phase)
+
+    def land(self, position, yaw: float) -> None:
+        """Switch to a descent as ArduPilot's LAND mode flies it, from ``position``.
+
+        From then on :meth:`land_tick` gives the controller the setpoint: the place
+        of ``position`` relative to the (possibly moving) pad, descending at
+        :data:`LAND_SPEED` until touchdown.
+        """
+        position = np.asarray(check_finite_vector('land position', position))
+        self._land = (position - self.pad_position(), float(position[2]), float(yaw))
+
+    @property
+    def landing(self) -> bool:
+        """True after :meth:`land` (until :meth:`cancel_land`)."""
+        return self._land is not None
+
+    def cancel_land(self) -> None:
+        """Leave the LAND descent (a new maneuver takes over)."""
+        self._land = None
+
+    def land_tick(self, dt: float):
+        """Move the LAND setpoint on by ``dt`` (s); return its (position, velocity)."""
+        offset, z, yaw = self._land
+        z -= LAND_SPEED * dt
+        self._land = (offset, z, yaw)
+        sp = self.pad_position() + offset
+        sp[2] = max(z, self.pad.height - 0.5)
+        vel = self.pad_velocity()
+        vel[2] = -LAND_SPEED
+        self.set_setpoint(sp, vel, yaw=yaw)
+        return sp, vel
 
     # -- stepping --------------------------------------------------------------------
 

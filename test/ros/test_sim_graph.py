@@ -82,6 +82,8 @@ def test_stationary_landing_through_the_graph_ends_done_within_5cm(graph):
 def test_moving_pad_with_a_push_lands_on_the_pad(context):
     g, r = _run(context, 'ivc_moving_goal')                 # paper Section IV-C
     assert r['outcome'] == 'done' and r['landed'] and r['landed_on'] == 'pad'
+    assert r['contact'] == 'touchdown'                      # on_done: land flew it down
+    assert g.world.quad.landed_on == 'pad'
     assert r['final_error_xy_m'] < 0.3                      # within the 0.6 m wide pad
     assert len(r['pushes']) == 1 and r['pushes'][0][1] - r['pushes'][0][0] == \
         pytest.approx(2.0, abs=0.02)
