@@ -304,7 +304,8 @@ class SimGraph:
                 self._finish('aborted', f'trigger {sc.trigger.type!r} did not fire within '
                              f'{sc.trigger.timeout:g} s')
             elif sc.trigger.type != 'pad_within' and state == 'WAITING' and \
-                    sc.trigger.fired(w.time, pad, p) and w.time >= self._start_requested:
+                    sc.trigger.fired(w.time, pad, p, w.pad_velocity()) and \
+                    w.time >= self._start_requested:
                 self._start_requested = w.time + 0.5    # retry a refused start after 0.5 s
                 node.paused = True      # simulated time waits for the answer: repeatable runs
                 future = self.log.start_client.call_async(Trigger.Request())
