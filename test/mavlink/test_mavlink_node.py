@@ -8,18 +8,15 @@ coroutines, so waiting for a take-off does not stop the graph).
 """
 
 import math
-import time
 
 import numpy as np
 import pytest
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import Bool, String
-from std_srvs.srv import Trigger
 from trajectory_msgs.msg import (MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint)
 from geometry_msgs.msg import Transform, Twist
+from graph_support import Graph
 from nav_msgs.msg import Odometry
 
 from dmp_otsa_ros.nodes.mavlink_bridge_node import MavlinkBridgeNode
@@ -68,44 +65,6 @@ class Harness(Node):
                                            (0, 0, 0), child_frame_id='landing_pad'))
 
 
-class Graph:
-    """One context, one executor, the nodes of one test."""
-
-    def __init__(self):
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.nodes = []
-
-    def add(self, node):
-        self.executor.add_node(node)
-        self.nodes.append(node)
-        return node
-
-    def spin_until(self, predicate, timeout=10.0) -> bool:
-        deadline = time.monotonic() + timeout
-        while not predicate():
-            if time.monotonic() > deadline:
-                return False
-            self.executor.spin_once(timeout_sec=0.005)
-        return True
-
-    def call(self, node, service, timeout=30.0):
-        client = node.create_client(Trigger, service)
-        assert self.spin_until(client.service_is_ready, 5.0), f'{service} not available'
-        future = client.call_async(Trigger.Request())
-        assert self.spin_until(future.done, timeout), f'{service} did not answer'
-        node.destroy_client(client)
-        return future.result()
-
-    def close(self):
-        for node in self.nodes:
-            self.executor.remove_node(node)
-            node.destroy_node()
-        self.executor.shutdown()
-        rclpy.try_shutdown(context=self.context)
-
-
 @pytest.fixture
 def graph():
     g = Graph()
@@ -127,11 +86,11 @@ def test_whole_landing_ends_on_the_pad(graph, peer):
     harness = graph.add(Harness(context=graph.context))
     assert graph.spin_until(lambda: harness.status.get('vehicle/link') is True
                             and harness.odometry, 5.0)
-    response = graph.call(harness, 'vehicle/takeoff')
+    response = graph.call(harness, 'vehicle/takeoff', timeout=30.0)
     assert response.success, response.message
     assert harness.odometry[-1].position[2] > 1.3
     assert graph.spin_until(lambda: harness.planner_states[-1:] == ['WAITING'], 5.0)
-    response = graph.call(harness, 'planner/start')
+    response = graph.call(harness, 'planner/start', timeout=30.0)
     assert response.success, response.message
     assert graph.spin_until(lambda: harness.planner_states[-1:] == ['DONE'], 20.0), \
         (harness.planner_states, harness.events)
@@ -153,7 +112,7 @@ def test_pilot_takeover_aborts_and_land_service(graph, peer):
     peer.hover_guided((0.0, 0.0, 1.5))
     assert graph.spin_until(lambda: harness.status.get('vehicle/guided') is True, 5.0)
     assert graph.spin_until(lambda: harness.planner_states[-1:] == ['WAITING'], 5.0)
-    assert graph.call(harness, 'planner/start').success
+    assert graph.call(harness, 'planner/start', timeout=30.0).success
     assert graph.spin_until(lambda: len(peer.setpoints) > 20, 3.0)
     peer.pilot_set_mode('LOITER')                    # the pilot's mode switch
     assert graph.spin_until(lambda: harness.planner_states[-1:] == ['ABORTED'], 3.0)
@@ -164,7 +123,7 @@ def test_pilot_takeover_aborts_and_land_service(graph, peer):
     n = len(peer.setpoints) + peer.ignored_setpoints
     graph.spin_until(lambda: False, 0.5)
     assert len(peer.setpoints) + peer.ignored_setpoints == n
-    response = graph.call(harness, 'vehicle/land')
+    response = graph.call(harness, 'vehicle/land', timeout=30.0)
     assert response.success and 'LAND' in response.message
     assert peer.mode == 9
     assert bridge.bridge.status().mode == 'LAND'

@@ -8,85 +8,22 @@ and on the test run's domain (test/conftest.py).
 
 from __future__ import annotations
 
-import time
-from typing import Callable, List, Optional
+from typing import List, Optional
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from std_msgs.msg import String
-from std_srvs.srv import Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from dmp_otsa_ros.core.frames import yaw_to_quat_xyzw
 from dmp_otsa_ros.ros import qos
 from dmp_otsa_ros.ros.convert import odometry_to_msg, pose_to_msg, setpoint_from_msg
 
+from graph_support import Graph, wall_now  # noqa: F401  (re-exported to the tests)
+
 NS_ARGS = ['--ros-args', '-r', '__ns:=/uav1']
-
-
-class Graph:
-    """One rclpy context, one executor and the nodes of one test (a context manager)."""
-
-    def __init__(self):
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.nodes: List[Node] = []
-
-    def add(self, node: Node) -> Node:
-        self.executor.add_node(node)
-        self.nodes.append(node)
-        return node
-
-    def spin_until(self, predicate: Callable[[], bool], timeout: float = 10.0) -> bool:
-        """Spin until ``predicate()`` is true (True) or ``timeout`` s pass (False)."""
-        deadline = time.monotonic() + timeout
-        while not predicate():
-            if time.monotonic() > deadline:
-                return False
-            self.executor.spin_once(timeout_sec=0.005)
-        return True
-
-    def spin_for(self, seconds: float) -> None:
-        """Spin for ``seconds`` of monotonic time."""
-        self.spin_until(lambda: False, seconds)
-
-    def call(self, node: Node, service: str, timeout: float = 5.0) -> Trigger.Response:
-        """Call a std_srvs/Trigger service from ``node`` and spin until the response.
-
-        ``self.sent`` / ``self.answered``: wall times just before the request went
-        out (the service already discovered) and when the response was in.
-        """
-        client = node.create_client(Trigger, service)
-        assert self.spin_until(client.service_is_ready, timeout), f'{service} not available'
-        self.sent = wall_now()
-        future = client.call_async(Trigger.Request())
-        assert self.spin_until(future.done, timeout), f'{service} did not answer'
-        self.answered = wall_now()
-        node.destroy_client(client)
-        return future.result()
-
-    def close(self) -> None:
-        for node in self.nodes:
-            self.executor.remove_node(node)
-            node.destroy_node()
-        self.executor.shutdown()
-        rclpy.try_shutdown(context=self.context)
-
-    def __enter__(self) -> 'Graph':
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-
-def wall_now() -> float:
-    """Return the system clock (s): the node clocks' time when use_sim_time is off."""
-    return time.time()
 
 
 def assert_no_jump(setpoints, max_gap: float = 0.05) -> None:
