@@ -18,6 +18,7 @@ __all__ = [
     'PLANNER_PARAM_SPECS',
     'PlannerParams',
     'check_finite_vector',
+    'check_known',
     'check_number',
 ]
 
@@ -26,9 +27,10 @@ __all__ = [
 class ParamSpec:
     """Name, default, closed range and meaning of one parameter.
 
-    ``kind`` is ``'float'``, ``'int'``, ``'choice'`` or ``'vector3'``. For
-    ``'choice'`` the allowed values are ``choices``; for ``'vector3'`` the range
-    bounds every component.
+    ``kind`` is ``'float'``, ``'int'``, ``'choice'``, ``'vector3'``, ``'bool'`` or
+    ``'string'``. For ``'choice'`` the allowed values are ``choices``; for
+    ``'vector3'`` the range bounds every component; a ``'string'`` may be empty only
+    when its default is (empty then means "none"), and is one of ``choices`` if any.
     """
 
     name: str
@@ -41,6 +43,13 @@ class ParamSpec:
     unit: str = ''
 
     def range_text(self) -> str:
+        """The allowed values in words."""
+        if self.kind == 'bool':
+            return 'true or false'
+        if self.kind == 'string':
+            if self.choices:
+                return 'one of ' + ', '.join(repr(c) for c in self.choices)
+            return 'a string' if self.default == '' else 'a non-empty string'
         if self.kind == 'choice':
             return 'one of ' + ', '.join(repr(c) for c in self.choices)
         text = f'[{self.low:g}, {self.high:g}]'
@@ -50,6 +59,17 @@ class ParamSpec:
 
     def validate(self, value: Any) -> Any:
         """Return ``value`` normalised to the spec's type, or raise ValueError."""
+        if self.kind == 'bool':
+            if not isinstance(value, bool):
+                raise ValueError(
+                    f'parameter {self.name!r} = {value!r} is invalid: allowed {self.range_text()}')
+            return value
+        if self.kind == 'string':
+            if not isinstance(value, str) or (not value.strip() and self.default != '') or \
+                    (self.choices and value not in self.choices):
+                raise ValueError(
+                    f'parameter {self.name!r} = {value!r} is invalid: allowed {self.range_text()}')
+            return value
         if self.kind == 'choice':
             if not isinstance(value, str) or value.lower() not in self.choices:
                 raise ValueError(
@@ -66,6 +86,13 @@ class ParamSpec:
             value = int(value)
         return check_number(self.name, value, self.low, self.high,
                             integer=self.kind == 'int')
+
+
+def check_known(what: str, values: Mapping[str, Any], specs: Mapping[str, ParamSpec]) -> None:
+    """Raise ValueError naming the ``what`` parameters in ``values`` that ``specs`` lacks."""
+    unknown = sorted(set(values) - set(specs))
+    if unknown:
+        raise ValueError(f'unknown {what} parameter(s) {unknown}; known: {sorted(specs)}')
 
 
 def check_number(name: str, value: Any, low: float, high: float, integer: bool = False):
@@ -201,10 +228,7 @@ class PlannerParams:
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> 'PlannerParams':
         """Build from a mapping (a YAML dict); unknown names raise ValueError."""
-        unknown = sorted(set(values) - set(PLANNER_PARAM_SPECS))
-        if unknown:
-            raise ValueError(f'unknown planner parameter(s) {unknown}; known: '
-                             f'{sorted(PLANNER_PARAM_SPECS)}')
+        check_known('planner', values, PLANNER_PARAM_SPECS)
         return cls(**dict(values))
 
     def replace(self, **changes) -> 'PlannerParams':

@@ -130,18 +130,9 @@ class SupervisorParams:
 
     def __post_init__(self):
         for spec in _SPECS:
-            value = getattr(self, spec.name)
-            if spec.kind == 'bool':
-                if not isinstance(value, bool):
-                    raise ValueError(f'parameter {spec.name!r} = {value!r} is invalid: '
-                                     'allowed true or false')
-            elif spec.kind == 'string':
-                if not isinstance(value, str) or not value.strip():
-                    raise ValueError(f'parameter {spec.name!r} = {value!r} is invalid: '
-                                     'allowed a non-empty string')
+            value = spec.validate(getattr(self, spec.name))
+            if spec.kind == 'string':          # flight mode names: compared upper-case
                 value = value.strip().upper()
-            else:
-                value = spec.validate(value)
             object.__setattr__(self, spec.name, value)
 
     @classmethod

@@ -11,7 +11,7 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
-from dmp_otsa_ros.core.params import ParamSpec
+from dmp_otsa_ros.core.params import ParamSpec, check_known
 from dmp_otsa_ros.mavlink.setpoint import SetpointLimits
 
 __all__ = ['BRIDGE_PARAM_SPECS', 'BridgeConfig', 'validate_param']
@@ -99,15 +99,6 @@ BRIDGE_PARAM_SPECS: Mapping[str, ParamSpec] = {spec.name: spec for spec in _SPEC
 
 def validate_param(spec: ParamSpec, value: Any) -> Any:
     """Return ``value`` normalised to ``spec``'s kind, or raise ValueError naming it."""
-    if spec.kind == 'string':
-        if not isinstance(value, str):
-            raise ValueError(f'parameter {spec.name!r} = {value!r} is invalid: allowed a string')
-        return value
-    if spec.kind == 'bool':
-        if not isinstance(value, bool):
-            raise ValueError(f'parameter {spec.name!r} = {value!r} is invalid: allowed true or '
-                             'false')
-        return value
     return spec.validate(value)
 
 
@@ -170,10 +161,7 @@ class BridgeConfig:
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> 'BridgeConfig':
         """Build from a mapping (a YAML dict); unknown names raise ValueError."""
-        unknown = sorted(set(values) - set(BRIDGE_PARAM_SPECS))
-        if unknown:
-            raise ValueError(f'unknown bridge parameter(s) {unknown}; known: '
-                             f'{sorted(BRIDGE_PARAM_SPECS)}')
+        check_known('bridge', values, BRIDGE_PARAM_SPECS)
         return cls(**dict(values))
 
     def replace(self, **changes) -> 'BridgeConfig':

@@ -55,30 +55,12 @@ _TYPE_WORDS = {
 
 
 def range_text(spec: ParamSpec) -> str:
-    """Return the allowed values of ``spec`` in words (also for 'bool' and 'string')."""
-    if spec.kind == 'bool':
-        return 'true or false'
-    if spec.kind == 'string':
-        return 'one of ' + ', '.join(repr(c) for c in spec.choices) if spec.choices \
-            else 'a non-empty string'
+    """Return the allowed values of ``spec`` in words (:meth:`ParamSpec.range_text`)."""
     return spec.range_text()
 
 
 def validate_value(spec: ParamSpec, value: Any) -> Any:
     """Return ``value`` normalised, or raise ValueError naming parameter, value and range."""
-    if spec.kind == 'bool':
-        if not isinstance(value, bool):
-            raise ValueError(f'parameter {spec.name!r} = {value!r} is invalid: allowed '
-                             f'{range_text(spec)}')
-        return value
-    if spec.kind == 'string':
-        if not isinstance(value, str) or not value or (spec.choices and
-                                                       value not in spec.choices):
-            raise ValueError(f'parameter {spec.name!r} = {value!r} is invalid: allowed '
-                             f'{range_text(spec)}')
-        return value
-    if spec.kind == 'vector3':
-        value = list(value) if value is not None and not isinstance(value, str) else value
     return spec.validate(value)
 
 
