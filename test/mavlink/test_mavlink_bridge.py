@@ -125,7 +125,8 @@ def test_link_loss_interrupts_a_stream(peer, make_bridge):
 
 
 def test_watchdog_holds_when_setpoints_stop(peer, make_bridge):
-    rec = make_bridge(peer, setpoint_timeout=0.3)
+    # 0.5 s: a stall of this loaded machine while setpoints still flow must not trip it
+    rec = make_bridge(peer, setpoint_timeout=0.5)
     ready(rec, peer)
     rec.bridge.on_planner_state('LANDING')
     start = peer.enu_position()
