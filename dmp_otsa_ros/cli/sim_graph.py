@@ -53,7 +53,8 @@ from dmp_otsa_ros.ros.convert import (odometry_from_msg, pose_from_msg, setpoint
                                       time_to_sec)
 from dmp_otsa_ros.sim.scenario import load_scenario, scenario_dir
 
-__all__ = ['config_path', 'params_from_file', 'TopicLog', 'SimGraph']
+__all__ = ['config_path', 'params_from_file', 'TopicLog', 'SimGraph', 'maneuver_window',
+           'plot_landing']
 
 
 def config_path(name: str) -> Optional[str]:
@@ -127,19 +128,20 @@ TOPICS = {
 
 
 class TopicLog(Node):
-    """Subscribes every topic of :data:`TOPICS`; keeps ``[t_rx, *row]`` per message.
+    """Subscribes every topic of ``topics`` (default :data:`TOPICS`); keeps ``[t_rx, *row]``.
 
     ``t_rx`` is the node clock at arrival (simulated time with ``use_sim_time``).
     """
 
-    def __init__(self, **kwargs):
+    def __init__(self, topics: Optional[dict] = None, **kwargs):
         kwargs.setdefault('start_parameter_services', False)    # a harness node: keep the
         super().__init__('landing_sim_log', **kwargs)            # executor's wait set small
         quiet = SubscriptionEventCallbacks(use_default_callbacks=False)
-        self.rows: Dict[str, list] = {name: [] for name in TOPICS}
+        self.topics = TOPICS if topics is None else topics
+        self.rows: Dict[str, list] = {name: [] for name in self.topics}
         self.state: Optional[str] = None
         self.on_state: Optional[Callable[[str, float], None]] = None
-        for name, (msg_type, profile, build, _) in TOPICS.items():
+        for name, (msg_type, profile, build, _) in self.topics.items():
             self.create_subscription(msg_type, name, self._sink(name, build), profile,
                                      event_callbacks=quiet)
         self.start_client = self.create_client(Trigger, 'planner/start')
@@ -160,7 +162,7 @@ class TopicLog(Node):
         """One CSV per topic (``planner/setpoint`` -> ``planner_setpoint.csv``)."""
         os.makedirs(directory, exist_ok=True)
         paths = []
-        for name, (_, _, _, columns) in TOPICS.items():
+        for name, (_, _, _, columns) in self.topics.items():
             path = os.path.join(directory, name.strip('/').replace('/', '_') + '.csv')
             with open(path, 'w', newline='', encoding='utf-8') as f:
                 w = csv.writer(f)
@@ -373,22 +375,7 @@ class SimGraph:
 
     def _maneuver_window(self):
         """(start, end) stamps of the maneuver from the setpoint stream and the states."""
-        sp = self.log.rows['planner/setpoint']
-        landing = [t for t, s in self.events if s == 'LANDING' and t is not None]
-        ended = [t for t, s in self.events if s in ('DONE', 'ABORTED') and t is not None]
-        if not landing:
-            return None, None
-        t_start = landing[0]
-        t_end = None
-        if ended:
-            # the planner publishes the new state before that tick's setpoint: the first
-            # setpoint received after the state carries the exact end time
-            for row in sp:
-                if row[0] >= ended[0] - 1e-9:
-                    t_end = row[1]
-                    break
-            t_end = ended[0] if t_end is None else t_end
-        return t_start, t_end
+        return maneuver_window(self.events, self.log.rows['planner/setpoint'])
 
     def result(self) -> dict:
         """The outcome in figures (INTERFACE.md's keys and more); nan -> None."""
@@ -452,80 +439,113 @@ class SimGraph:
 
     def plot(self, path: str) -> str:
         """3-D path with the pad path and setpoints; positions, phase and tau over time."""
-        import matplotlib
-        matplotlib.use('Agg')
-        import matplotlib.pyplot as plt
-        from matplotlib.ticker import MaxNLocator
-
         truth = np.array(self.truth)
-        rows = self.log.rows
-        sp = np.array([r[1:] for r in rows['planner/setpoint']]).reshape(-1, 11)
-        t0 = truth[0, 0]
-        t_start, t_end = self._maneuver_window()
         offset = truth[-1, 0] - truth[-1, 1]           # stamp - world time
         start_world = self.world.maneuver_start_time
         pushes = [] if start_world is None else [
             (start_world + a + offset, start_world + b + offset)
             for a, b in self.world.disturbances.windows()]
-        fig = plt.figure(figsize=(13, 8.5))
-        ax = fig.add_subplot(1, 2, 1, projection='3d')
-        ax.plot(*truth[:, 2:5].T, color='tab:red', label='vehicle')
-        if len(sp):
-            ax.plot(*sp[:, 1:4].T, '--', color='black', lw=1, label='setpoint')
-        during = truth[truth[:, 0] >= (t_start if t_start is not None else t0) - 1.0]
-        ax.plot(*during[:, 8:11].T, color='tab:green', lw=2,
-                label='pad centre (from 1 s before the start)')
-        for k, (a, b) in enumerate(pushes):
-            seg = truth[(truth[:, 0] >= a) & (truth[:, 0] <= b)]
-            if len(seg):
-                ax.plot(*seg[:, 2:5].T, color='gold', lw=4, alpha=0.8,
-                        label='under the push' if k == 0 else None)
-        corners = self.world.pad.corners(self.world.time)
-        ax.plot(*np.vstack([corners, corners[:1]]).T, color='tab:green', lw=1)
-        ax.scatter(*truth[0, 2:5], color='tab:red', marker='o')
-        ax.text(*truth[0, 2:5], '  start', fontsize=8)
-        ax.scatter(*truth[-1, 2:5], color='tab:red', marker='x')
-        span = np.ptp(np.vstack([truth[:, 2:5], during[:, 8:11]]), axis=0)
-        ax.set_box_aspect(np.maximum(span, 0.5 * span.max()))   # near true scale, readable
-        for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
-            axis.set_major_locator(MaxNLocator(5))
-        ax.set_xlabel('x east (m)')
-        ax.set_ylabel('y north (m)')
-        ax.set_zlabel('z up (m)')
-        ax.legend(loc='upper left', fontsize=8)
         res = self.result()
-        ax.set_title(f"{self.scenario.name} ({self.mode}): {res['outcome']}, "
-                     f"landed {'yes' if res['landed'] else 'no'}, final error "
-                     + (f"{100 * res['final_error_m']:.1f} cm" if res['final_error_m']
-                        is not None else '-'))
-        axes = [fig.add_subplot(3, 2, 2)]
-        axes += [fig.add_subplot(3, 2, k, sharex=axes[0]) for k in (4, 6)]
-        for i, c in enumerate('xyz'):
-            color = ('tab:blue', 'tab:orange', 'tab:purple')[i]
-            axes[0].plot(truth[:, 0] - t0, truth[:, 2 + i], color=color, label=f'vehicle {c}')
-            if len(sp):
-                axes[0].plot(sp[:, 0] - t0, sp[:, 1 + i], '--', color=color, lw=1)
-            axes[0].plot(truth[:, 0] - t0, truth[:, 8 + i], ':', color=color, lw=1)
-        axes[0].set_ylabel('position (m)\nsolid vehicle,\n-- setpoint, : pad')
-        axes[0].legend(loc='upper right', fontsize=7, ncol=3)
-        for name, axis, label in (('planner/phase', axes[1], 'phase s'),
-                                  ('planner/tau', axes[2], 'tau (s)')):
-            data = np.array([r[:2] for r in rows[name]]).reshape(-1, 2)
-            axis.plot(data[:, 0] - t0, data[:, 1], color='tab:red')
-            axis.set_ylabel(label)
-        axes[2].set_xlabel('time since the simulation start (s); grey: pushes, dashed: '
-                           'maneuver start and end')
-        for axis in axes:
-            for a, b in pushes:
-                axis.axvspan(a - t0, b - t0, color='0.85', zorder=0)
-            for t in (t_start, t_end):
-                if t is not None:
-                    axis.axvline(t - t0, color='0.5', lw=0.8, ls='--')
-            axis.grid(alpha=0.3)
-        fig.tight_layout()
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        return path
+        title = (f"{self.scenario.name} ({self.mode}): {res['outcome']}, "
+                 f"landed {'yes' if res['landed'] else 'no'}, final error "
+                 + (f"{100 * res['final_error_m']:.1f} cm" if res['final_error_m']
+                    is not None else '-'))
+        return plot_landing(path, truth, self.log.rows, self._maneuver_window(), pushes,
+                            self.world.pad.corners(self.world.time), title)
+
+
+def maneuver_window(events, setpoint_rows):
+    """(start, end) stamps of the maneuver from ``(t_rx, state)`` events and setpoint rows.
+
+    The planner publishes the new state before that tick's setpoint: the first
+    setpoint received after DONE / ABORTED carries the exact end time.
+    """
+    landing = [t for t, s in events if s == 'LANDING' and t is not None]
+    ended = [t for t, s in events if s in ('DONE', 'ABORTED') and t is not None]
+    if not landing:
+        return None, None
+    t_start = landing[0]
+    t_end = None
+    if ended:
+        for row in setpoint_rows:
+            if row[0] >= ended[0] - 1e-9:
+                t_end = row[1]
+                break
+        t_end = ended[0] if t_end is None else t_end
+    return t_start, t_end
+
+
+def plot_landing(path: str, truth: np.ndarray, rows: dict, window, pushes, pad_corners,
+                 title: str) -> str:
+    """Write the landing figure: 3-D path, positions, phase and tau over time.
+
+    ``truth``: rows of :data:`TRUTH_COLUMNS`; ``rows``: a :class:`TopicLog`'s rows;
+    ``window``: (start, end) stamps of the maneuver; ``pushes``: [(start, end)] stamps;
+    ``pad_corners``: (4, 3) m, the pad's outline at the end.
+    """
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
+
+    sp = np.array([r[1:] for r in rows['planner/setpoint']]).reshape(-1, 11)
+    t0 = truth[0, 0]
+    t_start, t_end = window
+    fig = plt.figure(figsize=(13, 8.5))
+    ax = fig.add_subplot(1, 2, 1, projection='3d')
+    ax.plot(*truth[:, 2:5].T, color='tab:red', label='vehicle')
+    if len(sp):
+        ax.plot(*sp[:, 1:4].T, '--', color='black', lw=1, label='setpoint')
+    during = truth[truth[:, 0] >= (t_start if t_start is not None else t0) - 1.0]
+    ax.plot(*during[:, 8:11].T, color='tab:green', lw=2,
+            label='pad centre (from 1 s before the start)')
+    for k, (a, b) in enumerate(pushes):
+        seg = truth[(truth[:, 0] >= a) & (truth[:, 0] <= b)]
+        if len(seg):
+            ax.plot(*seg[:, 2:5].T, color='gold', lw=4, alpha=0.8,
+                    label='under the push' if k == 0 else None)
+    corners = np.asarray(pad_corners)
+    ax.plot(*np.vstack([corners, corners[:1]]).T, color='tab:green', lw=1)
+    ax.scatter(*truth[0, 2:5], color='tab:red', marker='o')
+    ax.text(*truth[0, 2:5], '  start', fontsize=8)
+    ax.scatter(*truth[-1, 2:5], color='tab:red', marker='x')
+    span = np.ptp(np.vstack([truth[:, 2:5], during[:, 8:11]]), axis=0)
+    ax.set_box_aspect(np.maximum(span, 0.5 * span.max()))   # near true scale, readable
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+        axis.set_major_locator(MaxNLocator(5))
+    ax.set_xlabel('x east (m)')
+    ax.set_ylabel('y north (m)')
+    ax.set_zlabel('z up (m)')
+    ax.legend(loc='upper left', fontsize=8)
+    ax.set_title(title)
+    axes = [fig.add_subplot(3, 2, 2)]
+    axes += [fig.add_subplot(3, 2, k, sharex=axes[0]) for k in (4, 6)]
+    for i, c in enumerate('xyz'):
+        color = ('tab:blue', 'tab:orange', 'tab:purple')[i]
+        axes[0].plot(truth[:, 0] - t0, truth[:, 2 + i], color=color, label=f'vehicle {c}')
+        if len(sp):
+            axes[0].plot(sp[:, 0] - t0, sp[:, 1 + i], '--', color=color, lw=1)
+        axes[0].plot(truth[:, 0] - t0, truth[:, 8 + i], ':', color=color, lw=1)
+    axes[0].set_ylabel('position (m)\nsolid vehicle,\n-- setpoint, : pad')
+    axes[0].legend(loc='upper right', fontsize=7, ncol=3)
+    for name, axis, label in (('planner/phase', axes[1], 'phase s'),
+                              ('planner/tau', axes[2], 'tau (s)')):
+        data = np.array([r[:2] for r in rows[name]]).reshape(-1, 2)
+        axis.plot(data[:, 0] - t0, data[:, 1], color='tab:red')
+        axis.set_ylabel(label)
+    axes[2].set_xlabel('time since the simulation start (s); grey: pushes, dashed: '
+                       'maneuver start and end')
+    for axis in axes:
+        for a, b in pushes:
+            axis.axvspan(a - t0, b - t0, color='0.85', zorder=0)
+        for t in (t_start, t_end):
+            if t is not None:
+                axis.axvline(t - t0, color='0.5', lw=0.8, ls='--')
+        axis.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def _interp(table: np.ndarray, t: float) -> np.ndarray:
