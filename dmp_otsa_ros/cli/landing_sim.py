@@ -2,9 +2,10 @@
 
 ::
 
-    landing_sim [--scenario NAME|PATH] [--mode otsa|noa] [--out DIR] [--json]
-                [--realtime | --speed K] [--timeout S] [--seed N] [--namespace NS]
-                [--executor single|events] [--quiet]
+    landing_sim [--autopilot sim|sitl] [--scenario NAME|PATH] [--mode otsa|noa]
+                [--out DIR] [--json] [--realtime | --speed K] [--timeout S] [--seed N]
+                [--namespace NS] [--executor single|events] [--on-done land|disarm|none]
+                [--quiet]
 
 runs ``planner_node``, ``goal_tracker_node`` and ``dynamics_node`` (and a topic
 log) in one process on one executor (:mod:`dmp_otsa_ros.cli.sim_graph` says why),
@@ -19,6 +20,13 @@ and writes to ``--out`` (default ``out/landing_sim``):
   on the simulated clock, then the message's fields; ENU, SI);
 * ``truth.csv`` -- the simulator's ground truth every tick;
 * ``result.json`` -- the result object.
+
+``--autopilot sitl`` flies the same graph on a real ArduPilot instead of the
+simulated airframe: an ``arducopter`` SITL process (``$ARDUPILOT_SITL``, else
+``arducopter`` on PATH; see :mod:`dmp_otsa_ros.sitl`) with ``mavlink_bridge_node``
+in place of ``dynamics_node``, in real time, through take-off, the maneuver and the
+``on_done`` landing (:class:`dmp_otsa_ros.sitl.graph.SitlGraph`). It flies the
+scenarios with a stationary pad on the ground (the IV-B and V-D ones).
 
 ``--json`` ends the output with that object on one line. Exit status 0 when the
 run finished (landed or not: see ``"landed"``), 1 on an error (bad scenario,
@@ -41,6 +49,7 @@ import time
 __all__ = ['main']
 
 DEFAULT_SCENARIO = 'ivc_moving_goal'
+DEFAULT_SITL_SCENARIO = 'ivb_impulse'
 DEFAULT_SPEED = 10.0
 
 
@@ -61,9 +70,14 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog='landing_sim', description='Land the simulated quadrotor with the ROS 2 graph '
         '(planner_node, goal_tracker_node, dynamics_node) on one scenario.')
-    p.add_argument('--scenario', default=DEFAULT_SCENARIO,
+    p.add_argument('--autopilot', choices=('sim', 'sitl'), default='sim',
+                   help="'sim': the simulated airframe (dynamics_node, default); 'sitl': "
+                   'ArduPilot SITL through mavlink_bridge_node ($ARDUPILOT_SITL or arducopter '
+                   'on PATH), real time, stationary pads only')
+    p.add_argument('--scenario', default=None,
                    help='scenario name in config/scenarios/ or a YAML path '
-                   f'(default {DEFAULT_SCENARIO}: the paper\'s moving pad with a push)')
+                   f'(default {DEFAULT_SCENARIO}: the paper\'s moving pad with a push; '
+                   f'{DEFAULT_SITL_SCENARIO} with --autopilot sitl)')
     p.add_argument('--mode', choices=('otsa', 'noa'), default='otsa',
                    help='DMP-OTSA or the DMP-NOA baseline (default otsa)')
     p.add_argument('--out', default=os.path.join('out', 'landing_sim'),
@@ -83,6 +97,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="'single': rclpy's SingleThreadedExecutor, as the nodes' main() use "
                    "(default); 'events': rclpy.experimental.EventsExecutor, faster")
     p.add_argument('--namespace', default=None, help='run the graph under this namespace')
+    p.add_argument('--on-done', choices=('land', 'disarm', 'none'), default=None,
+                   help="--autopilot sitl: the bridge's on_done (default config/bridge.yaml's)")
     p.add_argument('--quiet', action='store_true',
                    help='no progress lines, node logs only from warnings up')
     return p
@@ -115,16 +131,86 @@ def _outcome_text(r: dict) -> str:
     return '\n'.join(lines)
 
 
+def _sitl_outcome_text(r: dict) -> str:
+    cm = (lambda v: '-' if v is None else f'{100 * v:.1f} cm')
+    return '\n'.join([
+        f"outcome: {r['outcome'].upper()}: {r['reason']}",
+        f"landed on the pad: {'yes' if r['landed'] else 'no'} (touchdown on "
+        f"{r['landed_on'] or '-'}, {'disarmed' if r['disarmed'] else 'still armed'})",
+        f"final error {cm(r['final_error_m'])} (horizontal {cm(r['final_error_xy_m'])}), "
+        f"touchdown error {cm(r['touchdown_error_m'])} (EKF position)",
+        f"maneuver {_fmt(r['duration_s'], '.2f', ' s')}; max tracking error "
+        f"{cm(r['max_tracking_error_m'])}, max tau {_fmt(r['max_tau_s'], '.1f', ' s')}; "
+        f"{_fmt(r['wall_time_s'], '.0f', ' s')} in all"]
+        + [f'note: {n}' for n in r['notes']])
+
+
+def _run_sitl(args, say) -> int:
+    """``--autopilot sitl``: start arducopter, fly the scenario, report (exit status)."""
+    import rclpy
+
+    from dmp_otsa_ros.sitl import SitlNotFound, SitlProcess
+    from dmp_otsa_ros.sitl.graph import SitlGraph
+    scenario = args.scenario or DEFAULT_SITL_SCENARIO
+    try:
+        sitl = SitlProcess()
+    except SitlNotFound as exc:
+        print(f'landing_sim: error: {exc}', file=sys.stderr)
+        return 1
+    context = rclpy.Context()
+    rclpy.init(context=context, args=['--ros-args', '--log-level', 'warn'] if args.quiet
+               else None)
+    graph = None
+    try:
+        say(f'landing_sim: starting ArduPilot SITL {sitl.binary} -I {sitl.instance} '
+            f'({sitl.url})')
+        sitl.start()
+        try:
+            graph = SitlGraph(sitl.url, sitl.gcs_url, scenario, args.mode, context=context,
+                              seed=args.seed, on_done=args.on_done, say=say)
+        except ValueError as exc:
+            print(f'landing_sim: error: {exc}', file=sys.stderr)
+            return 1
+        say(f'landing_sim: scenario {graph.scenario.name} ({graph.path}), mode {args.mode}, '
+            f'ArduPilot SITL in real time\n  {graph.scenario.description}')
+        try:
+            result = graph.run()
+        except RuntimeError as exc:
+            print(f'landing_sim: error: {exc}\nSITL output:\n{sitl.output(15)}',
+                  file=sys.stderr)
+            return 1
+        print(_sitl_outcome_text(result), flush=True)
+        paths = graph.write(args.out)
+        with open(os.path.join(args.out, 'result.json'), 'w', encoding='utf-8') as f:
+            json.dump(result, f, indent=2)
+        print(f'wrote {len(paths)} files to {args.out} (landing_sim.png, topics/, truth.csv, '
+              'result.json)', flush=True)
+        if args.json:
+            print(json.dumps(result), flush=True)
+        return 0
+    except KeyboardInterrupt:
+        print('landing_sim: interrupted', file=sys.stderr)
+        return 130
+    finally:
+        if graph is not None:
+            graph.close()
+        rclpy.try_shutdown(context=context)
+        sitl.stop()
+
+
 def main(argv=None) -> int:
     """Run one scenario through the graph; see the module docstring for the exit status."""
     args = _parser().parse_args(argv)
     _environment()
+    say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
+    if args.autopilot == 'sitl':
+        return _run_sitl(args, say)
+    args.scenario = args.scenario or DEFAULT_SCENARIO
     import rclpy
 
     from dmp_otsa_ros.cli.sim_graph import SimGraph
 
     speed = None if args.realtime else args.speed
-    say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
     context = rclpy.Context()
     rclpy.init(context=context, args=['--ros-args', '--log-level', 'warn'] if args.quiet
                else None)

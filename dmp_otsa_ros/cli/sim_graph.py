@@ -54,7 +54,7 @@ from dmp_otsa_ros.ros.convert import (odometry_from_msg, pose_from_msg, setpoint
 from dmp_otsa_ros.sim.scenario import load_scenario, scenario_dir
 
 __all__ = ['config_path', 'params_from_file', 'TopicLog', 'SimGraph', 'maneuver_window',
-           'plot_landing']
+           'maneuver_figures', 'plot_landing']
 
 
 def config_path(name: str) -> Optional[str]:
@@ -391,23 +391,7 @@ class SimGraph:
                'final_error_m': None, 'final_error_xy_m': None, 'touchdown_error_m': None,
                'touchdown_error_xy_m': None, 'duration_s': None, 'max_tracking_error_m': None,
                'max_tau_s': None, 'wait_s': None}
-        if t_start is not None and len(truth):
-            t_end_eff = t_end if t_end is not None else truth[-1, 0]
-            at = _interp(truth, t_end_eff)
-            d = at[2:5] - at[8:11]
-            res['final_error_m'] = float(np.linalg.norm(d))
-            res['final_error_xy_m'] = float(math.hypot(d[0], d[1]))
-            res['duration_s'] = float(t_end_eff - t_start)
-            res['wait_s'] = float(t_start - truth[0, 0])
-            sp = np.array([r[1:5] for r in self.log.rows['planner/setpoint']
-                           if t_start <= r[1] <= t_end_eff + 1e-9]).reshape(-1, 4)
-            if len(sp):
-                veh = np.column_stack([np.interp(sp[:, 0], truth[:, 0], truth[:, i])
-                                       for i in (2, 3, 4)])
-                res['max_tracking_error_m'] = float(np.max(np.linalg.norm(veh - sp[:, 1:],
-                                                                          axis=1)))
-            taus = [r[1] for r in self.log.rows['planner/tau']]
-            res['max_tau_s'] = float(max(taus)) if taus else None
+        res.update(maneuver_figures(truth, self.log.rows, (t_start, t_end)))
         contact = self._contact or ((q.touchdown_time, q.touchdown_position) if q.landed_on
                                     else None)
         if contact is not None:
@@ -473,6 +457,36 @@ def maneuver_window(events, setpoint_rows):
                 break
         t_end = ended[0] if t_end is None else t_end
     return t_start, t_end
+
+
+def maneuver_figures(truth: np.ndarray, rows: dict, window) -> dict:
+    """The maneuver's figures from ``truth`` (TRUTH_COLUMNS rows) and a TopicLog's ``rows``.
+
+    ``final_error_m`` / ``final_error_xy_m``: vehicle - pad at the end of ``window``
+    (the last row when it has not ended); ``duration_s``, ``wait_s`` (from the first
+    row to the start), ``max_tracking_error_m`` (vehicle - setpoint, at each setpoint's
+    stamp), ``max_tau_s``. All None before a start.
+    """
+    out = dict.fromkeys(('final_error_m', 'final_error_xy_m', 'duration_s', 'wait_s',
+                         'max_tracking_error_m', 'max_tau_s'))
+    t_start, t_end = window
+    if t_start is None or not len(truth):
+        return out
+    t_end_eff = t_end if t_end is not None else truth[-1, 0]
+    at = _interp(truth, t_end_eff)
+    d = at[2:5] - at[8:11]
+    out['final_error_m'] = float(np.linalg.norm(d))
+    out['final_error_xy_m'] = float(math.hypot(d[0], d[1]))
+    out['duration_s'] = float(t_end_eff - t_start)
+    out['wait_s'] = float(t_start - truth[0, 0])
+    sp = np.array([r[1:5] for r in rows['planner/setpoint']
+                   if t_start <= r[1] <= t_end_eff + 1e-9]).reshape(-1, 4)
+    if len(sp):
+        veh = np.column_stack([np.interp(sp[:, 0], truth[:, 0], truth[:, i]) for i in (2, 3, 4)])
+        out['max_tracking_error_m'] = float(np.max(np.linalg.norm(veh - sp[:, 1:], axis=1)))
+    taus = [r[1] for r in rows['planner/tau']]
+    out['max_tau_s'] = float(max(taus)) if taus else None
+    return out
 
 
 def plot_landing(path: str, truth: np.ndarray, rows: dict, window, pushes, pad_corners,

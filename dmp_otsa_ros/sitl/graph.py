@@ -36,9 +36,9 @@ from rclpy.node import Node
 from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
 
-from dmp_otsa_ros.cli.sim_graph import (TOPICS, TRUTH_COLUMNS, TopicLog, _interp, _parameters,
-                                        _planner_value, config_path, maneuver_window,
-                                        params_from_file, plot_landing)
+from dmp_otsa_ros.cli.sim_graph import (TOPICS, TRUTH_COLUMNS, TopicLog, _parameters,
+                                        _planner_value, config_path, maneuver_figures,
+                                        maneuver_window, params_from_file, plot_landing)
 from dmp_otsa_ros.core.frames import quat_xyzw_to_yaw, yaw_to_quat_xyzw
 from dmp_otsa_ros.nodes.dynamics_config import resolve_scenario
 from dmp_otsa_ros.nodes.goal_tracker_node import GoalTrackerNode
@@ -443,23 +443,7 @@ class SitlGraph:
             'pushes': [[round(a - (t_start or a), 3), round(b - (t_start or a), 3)]
                        for a, b in self.pushes]}
         pad = self.pad.pad
-        if t_start is not None and len(truth):
-            t_end_eff = t_end if t_end is not None else truth[-1, 0]
-            at = _interp(truth, t_end_eff)
-            d = at[2:5] - pad.position(0.0)
-            res['final_error_m'] = float(np.linalg.norm(d))
-            res['final_error_xy_m'] = float(math.hypot(d[0], d[1]))
-            res['duration_s'] = float(t_end_eff - t_start)
-            res['wait_s'] = float(t_start - truth[0, 0])
-            sp = np.array([r[1:5] for r in self.log.rows['planner/setpoint']
-                           if t_start <= r[1] <= t_end_eff + 1e-9]).reshape(-1, 4)
-            if len(sp):
-                veh = np.column_stack([np.interp(sp[:, 0], truth[:, 0], truth[:, i])
-                                       for i in (2, 3, 4)])
-                res['max_tracking_error_m'] = float(np.max(np.linalg.norm(veh - sp[:, 1:],
-                                                                          axis=1)))
-            taus = [r[1] for r in self.log.rows['planner/tau']]
-            res['max_tau_s'] = float(max(taus)) if taus else None
+        res.update(maneuver_figures(truth, self.log.rows, (t_start, t_end)))
         if self.touchdown is not None and self.touchdown[1] is not None:
             d = self.touchdown[1] - pad.position(0.0)
             res['touchdown_error_m'] = float(np.linalg.norm(d))
