@@ -150,7 +150,7 @@ def _run_sitl(args, say) -> int:
     import rclpy
 
     from dmp_otsa_ros.sitl import SitlNotFound, SitlProcess
-    from dmp_otsa_ros.sitl.graph import SitlGraph
+    from dmp_otsa_ros.sitl.graph import GroundStation, SitlGraph
     scenario = args.scenario or DEFAULT_SITL_SCENARIO
     try:
         sitl = SitlProcess()
@@ -160,13 +160,14 @@ def _run_sitl(args, say) -> int:
     context = rclpy.Context()
     rclpy.init(context=context, args=['--ros-args', '--log-level', 'warn'] if args.quiet
                else None)
-    graph = None
+    graph = gcs = None
     try:
         say(f'landing_sim: starting ArduPilot SITL {sitl.binary} -I {sitl.instance} '
             f'({sitl.url})')
         sitl.start()
+        gcs = GroundStation(sitl.gcs_url)
         try:
-            graph = SitlGraph(sitl.url, sitl.gcs_url, scenario, args.mode, context=context,
+            graph = SitlGraph(sitl.url, gcs, scenario, args.mode, context=context,
                               seed=args.seed, on_done=args.on_done, say=say)
         except ValueError as exc:
             print(f'landing_sim: error: {exc}', file=sys.stderr)
@@ -194,6 +195,8 @@ def _run_sitl(args, say) -> int:
     finally:
         if graph is not None:
             graph.close()
+        if gcs is not None:
+            gcs.close()
         rclpy.try_shutdown(context=context)
         sitl.stop()
 

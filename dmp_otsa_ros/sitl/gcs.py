@@ -54,24 +54,41 @@ def wind_from_bearing_deg(towards_enu_rad: float) -> float:
 class GroundStation:
     """A GCS link (system 255) to the SITL's ``SERIAL1``; see the module docstring."""
 
-    def __init__(self, url: str, target_system: int = 1, timeout: float = 10.0):
-        self.conn = mavutil.mavlink_connection(url, source_system=GCS_SYSTEM_ID,
-                                               source_component=mav.MAV_COMP_ID_MISSIONPLANNER,
-                                               autoreconnect=True)
+    def __init__(self, url: str, target_system: int = 1, timeout: float = 30.0):
+        self.url, self.timeout = url, float(timeout)
+        self.conn = None
         self.target = (target_system, 1)
         self._lock = threading.Lock()
         self._params: Dict[str, float] = {}
         self._param_event = threading.Condition()
         self.heartbeat = None
         self._closed = False
+        self._reader: Optional[threading.Thread] = None
+
+    def connect(self) -> None:
+        """Open the link (on first use): retried until ``timeout``, then RuntimeError.
+
+        The SITL opens SERIAL1 only once a client is on SERIAL0, so this waits for
+        the bridge to be connected first.
+        """
+        if self.conn is not None:
+            return
+        deadline = time.monotonic() + self.timeout
+        while self.conn is None:
+            try:
+                self.conn = mavutil.mavlink_connection(
+                    self.url, source_system=GCS_SYSTEM_ID,
+                    source_component=mav.MAV_COMP_ID_MISSIONPLANNER, retries=0)
+            except OSError as exc:
+                if time.monotonic() > deadline:
+                    raise RuntimeError(f'ground-station link {self.url}: {exc}') from None
+                time.sleep(0.5)
         self._reader = threading.Thread(target=self._read, daemon=True, name='sitl-gcs')
         self._reader.start()
-        deadline = time.monotonic() + timeout
         while self.heartbeat is None:
             if time.monotonic() > deadline:
-                self.close()
-                raise RuntimeError(f'no heartbeat from the autopilot on {url} within '
-                                   f'{timeout:g} s')
+                raise RuntimeError(f'no heartbeat from the autopilot on {self.url} within '
+                                   f'{self.timeout:g} s')
             time.sleep(0.05)
 
     def _read(self) -> None:
@@ -94,6 +111,7 @@ class GroundStation:
                     self._param_event.notify_all()
 
     def _send(self, msg) -> None:
+        self.connect()
         with self._lock:
             self.conn.mav.send(msg)
 
@@ -157,8 +175,10 @@ class GroundStation:
     def close(self) -> None:
         """Stop the reader and close the link."""
         self._closed = True
-        self._reader.join(1.0)
-        try:
-            self.conn.close()
-        except OSError:
-            pass
+        if self._reader is not None:
+            self._reader.join(1.0)
+        if self.conn is not None:
+            try:
+                self.conn.close()
+            except OSError:
+                pass

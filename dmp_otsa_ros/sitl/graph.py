@@ -139,8 +139,11 @@ class SitlGraph:
 
     Parameters
     ----------
-    sitl_url, gcs_url : str
-        pymavlink URLs of the SITL's SERIAL0 (the bridge) and SERIAL1 (disturbances).
+    sitl_url : str
+        pymavlink URL of the SITL's SERIAL0 (the bridge's link).
+    gcs : GroundStation
+        The ground-station link on SERIAL1 (disturbances, a pilot); its owner (the one
+        who started the SITL) keeps it open across graphs and closes it.
     scenario : str
         A scenario name of ``config/scenarios/`` or a path (see :func:`check_scenario`).
     mode : {'otsa', 'noa'}
@@ -154,7 +157,7 @@ class SitlGraph:
         Progress lines.
     """
 
-    def __init__(self, sitl_url: str, gcs_url: str, scenario: str, mode: str = 'otsa', *,
+    def __init__(self, sitl_url: str, gcs: GroundStation, scenario: str, mode: str = 'otsa', *,
                  context, seed: Optional[int] = None, planner: bool = True,
                  on_done: Optional[str] = None, planner_overrides: Optional[dict] = None,
                  bridge_overrides: Optional[dict] = None,
@@ -193,7 +196,7 @@ class SitlGraph:
         self.events: list = []               # (t_rx, planner state)
         self.pushes: list = []               # (start, end) stamps of the SIM_SHOVE pushes
         self.notes: list = []                # what went wrong on the way (result 'notes')
-        self.gcs = GroundStation(gcs_url)
+        self.gcs = gcs
         self._gcs_jobs = _GcsWorker(self.gcs, self._note)
         self.disturbances = sc.make_disturbances(seed)
         self._sent: list = []                # the impulses pushed so far, in order
@@ -201,6 +204,7 @@ class SitlGraph:
         self.reason = ''
         self.t_start = self.t_done = self.touchdown = None
         self.wall0 = time.monotonic()
+        self.closed = False
 
     # -- helpers ----------------------------------------------------------------------------
     def _note(self, text: str) -> None:
@@ -287,6 +291,16 @@ class SitlGraph:
             self.say(f'take-off refused ({message}); retrying')
             self.spin_for(3.0)
 
+    def start_maneuver(self, tries: int = 3) -> tuple:
+        """planner/start; a refusal (e.g. data stale after a stall) is retried after 1 s."""
+        for k in range(tries):
+            ok, message = self.call('planner/start', 10.0)
+            if ok or k == tries - 1:
+                return ok, message
+            self.say(f'planner/start refused ({message}); retrying')
+            self.spin_for(1.0)
+        return False, 'not tried'
+
     def wait_on_ground(self, timeout: float = AFTER_DONE_TIMEOUT) -> bool:
         """Spin until the vehicle is disarmed (True) or ``timeout`` s pass."""
         return self.spin_until(lambda: self.state('vehicle/armed') is False, timeout,
@@ -356,7 +370,7 @@ class SitlGraph:
         if sc.trigger.type == 'time':
             self.spin_until(lambda: time.monotonic() - clock0 >= sc.trigger.time,
                             sc.trigger.time + 5.0, wind_clock)
-        ok, message = self.call('planner/start', 10.0)
+        ok, message = self.start_maneuver()
         if not ok:
             self.outcome, self.reason = 'aborted', f'planner/start refused: {message}'
             self.land_and_wait()
@@ -482,9 +496,11 @@ class SitlGraph:
         return paths
 
     def close(self) -> None:
-        """Destroy the nodes, the executor and the ground-station link."""
+        """Destroy the nodes and the executor (the ground-station link is the caller's)."""
+        if self.closed:
+            return
+        self.closed = True
         self._gcs_jobs.close()
-        self.gcs.close()
         for node in self.nodes:
             self.executor.remove_node(node)
             node.destroy_node()
