@@ -61,6 +61,13 @@ class BootTimeMapper:
         self._last_boot = -math.inf
         self._last_rx = 0.0
 
+    def reset(self):
+        """Forget the offset: the next message anchors it again (an autopilot reboot)."""
+        if self.offset is not None:
+            self.resets += 1
+        self.offset = None
+        self._last_boot = -math.inf
+
     def stamp(self, boot_s: float, rx_s: float) -> float:
         """Receiver time of an event the autopilot stamped ``boot_s``, received at ``rx_s``."""
         candidate = rx_s - boot_s

@@ -12,9 +12,10 @@ Topics (QoS from :mod:`dmp_otsa_ros.ros.qos`)
          the status topics of :mod:`dmp_otsa_ros.ros.vehicle_status` (``vehicle/mode``,
          ``vehicle/armed``, ``vehicle/landed_state``, ``vehicle/link``, ``vehicle/guided``)
          on change and at 1 Hz, ``vehicle/event`` (String) per event.
-Services (std_srvs/Trigger, answered when the procedure is over; the callbacks are
-coroutines that yield to the executor while they wait, so one SingleThreadedExecutor keeps
-ticking the link and forwarding mocap poses meanwhile):
+Services (std_srvs/Trigger, answered when the procedure is over: the callback is a
+coroutine that awaits an rclpy Future which the procedure resolves when it ends, so the
+executor keeps ticking the link and forwarding mocap poses meanwhile; every procedure has
+its own deadlines, so every call is answered):
     ``vehicle/takeoff``: GUIDED, arm, MAV_CMD_NAV_TAKEOFF to ``takeoff_height``;
     ``vehicle/land``: LAND mode.
 Parameters: :data:`dmp_otsa_ros.mavlink.config.BRIDGE_PARAM_SPECS`, with descriptors and
@@ -24,11 +25,11 @@ ranges; the connection ones (:data:`Bridge.RESTART_ONLY`) are fixed at start-up.
 from __future__ import annotations
 
 import sys
-import time
 
 from geometry_msgs.msg import PoseStamped
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
+from rclpy.task import Future
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from nav_msgs.msg import Odometry
@@ -46,21 +47,6 @@ from dmp_otsa_ros.ros.spin import run_node
 
 KEY_SPEC = BRIDGE_PARAM_SPECS['signing_key_file']   # may be '' (NodeParameters wants text)
 SPECS = tuple(s for s in BRIDGE_PARAM_SPECS.values() if s is not KEY_SPEC)
-
-
-class _Finished:
-    """Awaitable for a service coroutine: yield to the executor until ``procedure`` is over.
-
-    Gives up after ``timeout`` s; rclpy resumes the coroutine at every executor wake-up.
-    """
-
-    def __init__(self, procedure, timeout: float):
-        self.procedure = procedure
-        self.deadline = time.monotonic() + timeout
-
-    def __await__(self):
-        while not self.procedure.done.is_set() and time.monotonic() < self.deadline:
-            yield
 
 
 class MavlinkBridgeNode(Node):
@@ -85,8 +71,9 @@ class MavlinkBridgeNode(Node):
         self.create_subscription(String, 'planner/state', self._on_state, qos.STATE_SUB_QOS)
         self.create_subscription(PoseStamped, 'vehicle/mocap_pose', self._on_mocap,
                                  qos.SENSOR_QOS)
-        # Own group: a waiting service must not block the tick (default group); reentrant:
-        # vehicle/land must get through while a take-off waits (it cancels it).
+        # A coroutine callback holds its group until it returns: in a group of their own the
+        # waiting services do not hold up the tick (default group); reentrant, so vehicle/land
+        # gets through while a take-off waits (it cancels the take-off).
         services = ReentrantCallbackGroup()
         self.create_service(Trigger, 'vehicle/takeoff', self._on_takeoff, callback_group=services)
         self.create_service(Trigger, 'vehicle/land', self._on_land, callback_group=services)
@@ -112,8 +99,11 @@ class MavlinkBridgeNode(Node):
 
     # -- MAVLink side ---------------------------------------------------------------------
 
+    def _ros_now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
     def _tick(self) -> None:
-        self.bridge.tick(self.get_clock().now().nanoseconds * 1e-9)
+        self.bridge.tick(self._ros_now())
 
     def _publish_odometry(self, sample) -> None:
         cfg = self.bridge.config
@@ -149,7 +139,8 @@ class MavlinkBridgeNode(Node):
             self.get_logger().error(f'planner/setpoint refused: {exc}',
                                     throttle_duration_sec=1.0)
             return
-        self.bridge.on_setpoint(Setpoint(sp.position, sp.velocity, sp.acceleration, sp.yaw))
+        self.bridge.on_setpoint(Setpoint(sp.position, sp.velocity, sp.acceleration, sp.yaw),
+                                stamp=sp.stamp, ros_now=self._ros_now())
 
     def _on_state(self, msg: String) -> None:
         self.bridge.on_planner_state(msg.data)
@@ -162,20 +153,23 @@ class MavlinkBridgeNode(Node):
             self.get_logger().error(f'vehicle/mocap_pose dropped: {exc}',
                                     throttle_duration_sec=1.0)
             return
-        self.bridge.on_mocap(pose.stamp, pose.position, pose.orientation, pose.frame_id)
+        self.bridge.on_mocap(pose.stamp, pose.position, pose.orientation, pose.frame_id,
+                             ros_now=self._ros_now())
 
     async def _on_takeoff(self, request, response):
-        procedure = self.bridge.takeoff()
-        await _Finished(procedure, self.bridge.config.takeoff_timeout + 30.0)
-        response.success = bool(procedure.ok)
-        response.message = procedure.message or 'takeoff still running (service wait timed out)'
-        return response
+        return await self._answer(self.bridge.takeoff(), response)
 
     async def _on_land(self, request, response):
-        procedure = self.bridge.land()
-        await _Finished(procedure, 30.0)
+        return await self._answer(self.bridge.land(), response)
+
+    @staticmethod
+    async def _answer(procedure, response):
+        """Answer a Trigger with the procedure's result, once it is over."""
+        finished = Future()
+        procedure.add_done_callback(finished.set_result)
+        await finished
         response.success = bool(procedure.ok)
-        response.message = procedure.message or 'land still running (service wait timed out)'
+        response.message = procedure.message
         return response
 
     def destroy_node(self):

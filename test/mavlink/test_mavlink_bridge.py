@@ -19,10 +19,18 @@ def sp(pos, vel=(0.0, 0.0, 0.0), acc=(0.0, 0.0, 0.0), yaw=0.0):
 
 
 def ready(rec, peer, position=(0.0, 0.0, 1.5)):
-    """Peer hovering in GUIDED, armed, at ``position`` (ENU); bridge connected, forwarding."""
+    """Peer hovering in GUIDED, armed, at ``position`` (ENU); bridge connected, forwarding.
+
+    The gate opens for a new maneuver only: planner/state WAITING (gate READY), then
+    LANDING (FORWARDING).
+    """
     peer.hover_guided(position)
     rec.connect()
+    rec.bridge.on_planner_state('WAITING')
     assert rec.run_until(lambda: rec.bridge.status().guided, 3.0), rec.events
+    assert rec.bridge.gate.state.value == 'READY'
+    rec.bridge.on_planner_state('LANDING')
+    assert rec.bridge.gate.state.value == 'FORWARDING'
 
 
 def test_streams_requested_targets_learnt_odometry_enu(peer, make_bridge):
@@ -147,7 +155,10 @@ def test_watchdog_holds_when_setpoints_stop(peer, make_bridge):
     assert np.linalg.norm(peer.enu_position() - held) < 0.3
     ok, why = rec.bridge.on_setpoint(sp(peer.enu_position()))
     assert not ok and 'interrupted' in why
-    rec.bridge.on_planner_state('ABORTED')                 # a new state clears it
+    rec.bridge.on_planner_state('ABORTED')                 # the old maneuver's hold: refused
+    assert not rec.bridge.on_setpoint(sp(peer.enu_position()))[0]
+    rec.bridge.on_planner_state('WAITING')                 # no maneuver: READY for a new one
+    rec.bridge.on_planner_state('LANDING')                 # a new maneuver is forwarded
     assert rec.bridge.on_setpoint(sp(peer.enu_position()))[0]
 
 
@@ -221,7 +232,7 @@ def test_signing_unsigned_commands_ignored(key_file, make_bridge):
     try:
         signed = make_bridge(peer, signing_key_file=str(key_file))
         signed.connect()
-        handles = signed.bridge._stream_handles            # its stream requests: accepted
+        handles = signed.bridge.streams.handles            # its stream requests: accepted
         assert signed.run_until(lambda: len(handles) == 3
                                 and all(h.ok for h in handles.values()), 3.0)
         assert peer.intervals and peer.commands
@@ -315,3 +326,33 @@ def test_mocap_forwarded_as_vision_position_estimate(peer, make_bridge):
     msg = peer.vision[-1][1]
     assert (msg.x, msg.y, msg.z) == pytest.approx((2.0, 1.0, -0.5))
     assert msg.yaw == pytest.approx(math.pi / 2 - 0.5) and msg.usec == 10_000_000
+
+
+def test_pilot_takeover_not_undone_by_the_old_maneuver(peer, make_bridge):
+    """Issue 9 hole 1: LANDING -> ABORTED must not clear a pilot take-over.
+
+    Before the gate this forwarded 136 setpoints of the old maneuver's hold after
+    GUIDED returned and the vehicle flew back to the abort point.
+    """
+    rec = make_bridge(peer, setpoint_timeout=5.0)
+    ready(rec, peer)
+    abort_point = peer.enu_position()
+    assert rec.bridge.on_setpoint(sp(abort_point))[0]
+    peer.pilot_set_mode('LOITER')
+    assert rec.run_until(lambda: rec.bridge.link.mode == 'LOITER', 2.0)
+    assert rec.bridge.gate.state.value == 'INTERRUPTED'
+    with peer.lock:                                   # the pilot flies it 1.2 m east
+        peer.vehicle.set_target(abort_point + [1.2, 0.0, 0.0])
+    assert rec.run_until(lambda: np.linalg.norm(peer.enu_position() - abort_point) > 1.15, 8.0)
+    rec.bridge.on_planner_state('ABORTED')            # the planner holds at the abort point
+    peer.pilot_set_mode('GUIDED')
+    assert rec.run_until(lambda: rec.bridge.link.mode == 'GUIDED', 2.0)
+    left = peer.enu_position()
+    n = len(peer.setpoints)
+    hold = sp(abort_point)
+    rec.run_until(lambda: False, 1.5, each=lambda: rec.bridge.on_setpoint(hold))
+    assert len(peer.setpoints) == n, "the old maneuver's hold was forwarded"
+    assert np.linalg.norm(peer.enu_position() - left) < 0.3
+    assert not rec.bridge.status().guided
+    assert rec.bridge.gate.state.value == 'INTERRUPTED'
+    assert any('LANDING -> ABORTED: still interrupted' in t for t in rec.texts())

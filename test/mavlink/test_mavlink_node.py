@@ -42,6 +42,7 @@ class Harness(Node):
         self._goal = self.create_publisher(Odometry, 'goal/odometry', qos.SENSOR_QOS)
         self.setpoints = self.create_publisher(MultiDOFJointTrajectory, 'planner/setpoint',
                                                qos.SETPOINT_QOS)
+        self.state = None       # a stand-in planner/state publisher, for tests without planner
         for topic, kind in (('vehicle/mode', String), ('vehicle/armed', Bool),
                             ('vehicle/landed_state', String), ('vehicle/link', Bool),
                             ('vehicle/guided', Bool)):
@@ -54,6 +55,12 @@ class Harness(Node):
                                  lambda m: self.odometry.append(odometry_from_msg(m)),
                                  qos.SENSOR_QOS)
         self.create_timer(0.02, self._publish_goal)
+
+    def publish_state(self, state: str):
+        """Publish planner/state as a planner would (transient local)."""
+        if self.state is None:
+            self.state = self.create_publisher(String, 'planner/state', qos.STATE_PUB_QOS)
+        self.state.publish(String(data=state))
 
     def _store(self, topic):
         def store(msg):
@@ -133,7 +140,10 @@ def test_malformed_setpoints_refused_and_parameters_checked(graph, peer):
     bridge = bridge_node(graph, peer)
     harness = graph.add(Harness(context=graph.context))
     peer.hover_guided((0.0, 0.0, 1.5))
+    harness.publish_state('WAITING')          # no planner here: the gate needs a new maneuver
     assert graph.spin_until(lambda: harness.status.get('vehicle/guided') is True, 5.0)
+    harness.publish_state('LANDING')
+    assert graph.spin_until(lambda: bridge.bridge.gate.state.value == 'FORWARDING', 5.0)
     tf = Transform()
     tf.translation.x, tf.translation.y, tf.translation.z = 0.0, math.nan, 1.5
     tf.rotation.w = 1.0
