@@ -60,15 +60,16 @@ class Connection:
         self.reopens = 0
         self.backoff = BACKOFF_FIRST
         self.next_try = math.inf
-        self.mavfile = mavfile if mavfile is not None else self._open()   # raises at start-up
+        # at start-up a link that cannot be opened is an error (the node refuses to start)
+        self.mavfile = mavfile if mavfile is not None else self._open(retries=3)
 
     @property
     def is_open(self) -> bool:
         """Whether a connection is open now (False between a drop and its reopen)."""
         return self.mavfile is not None
 
-    def _open(self):
-        conn = open_connection(self.url, *self._ids, signing_key=self._key)
+    def _open(self, retries: int = 1):
+        conn = open_connection(self.url, *self._ids, signing_key=self._key, retries=retries)
         if self.url.kind == 'tcp':
             # EOF or a reset: raise, so the drop is handled here, without pymavlink's sleeps
             conn.handle_eof = _raise_dropped('the autopilot closed the TCP connection')

@@ -114,8 +114,12 @@ def parse_fcu_url(url: str, default_baud: int = 921600) -> FcuUrl:
 
 
 def open_connection(url: FcuUrl, system_id: int, component_id: int,
-                    signing_key: bytes | None = None, link_id: int = 0):
+                    signing_key: bytes | None = None, link_id: int = 0, retries: int = 3):
     """Open a MAVLink 2 connection (a pymavlink ``mavfile``).
+
+    ``retries``: TCP connection attempts, 1 s apart (1: one attempt, no wait).
+    pymavlink's own reconnect is off (it would sleep inside ``recv``); see
+    :mod:`dmp_otsa_ros.mavlink.connection`.
 
     With ``signing_key`` every outgoing message is signed and every incoming
     message that is unsigned or wrongly signed is rejected: pymavlink's parser
@@ -129,7 +133,7 @@ def open_connection(url: FcuUrl, system_id: int, component_id: int,
                                'installed (pip install pyserial)') from None
     conn = mavutil.mavlink_connection(url.device, baud=url.baud, source_system=system_id,
                                       source_component=component_id, dialect=DIALECT,
-                                      autoreconnect=url.kind == 'tcp')
+                                      autoreconnect=False, retries=retries)
     if not isinstance(conn.mav, mav.MAVLink):
         # Another module selected MAVLink 1 after our import: force version 2.
         conn.mav = mav.MAVLink(conn, srcSystem=system_id, srcComponent=component_id)

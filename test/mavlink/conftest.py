@@ -27,7 +27,8 @@ class Recorder:
         self.events: list[tuple[str, str]] = []
         self.odometry = []
         self.statuses = []
-        self.bridge = Bridge(BridgeConfig(fcu_url=peer.url, **config),
+        config.setdefault('fcu_url', peer.url)
+        self.bridge = Bridge(BridgeConfig(**config),
                              on_odometry=self.odometry.append, on_status=self.statuses.append,
                              on_event=lambda level, text: self.events.append((level, text)))
 
