@@ -21,16 +21,24 @@ from dmp_otsa_ros.mavlink.config import BridgeConfig  # noqa: E402
 
 
 class Recorder:
-    """A bridge with its callbacks recorded, ticked by :meth:`run_until`."""
+    """A bridge with its callbacks recorded, ticked by :meth:`run_until`.
 
-    def __init__(self, peer: FakeArduCopter, **config):
+    ``tick_clock=True`` gives the bridge a clock that advances ``period`` per tick
+    of :meth:`run_until`, whatever the wall clock does: its timers (watchdog,
+    timeouts) then count ticks, so a stalled, loaded machine cannot trip them.
+    """
+
+    def __init__(self, peer: FakeArduCopter, tick_clock: bool = False, **config):
+        self.ticks_time = 1000.0
+        clock = (lambda: self.ticks_time) if tick_clock else time.monotonic
         self.events: list[tuple[str, str]] = []
         self.odometry = []
         self.statuses = []
         config.setdefault('fcu_url', peer.url)
         self.bridge = Bridge(BridgeConfig(**config),
                              on_odometry=self.odometry.append, on_status=self.statuses.append,
-                             on_event=lambda level, text: self.events.append((level, text)))
+                             on_event=lambda level, text: self.events.append((level, text)),
+                             clock=clock)
 
     def run_until(self, predicate, timeout: float = 5.0, period: float = 0.01,
                   each=None) -> bool:
@@ -40,6 +48,7 @@ class Recorder:
         """
         deadline = time.monotonic() + timeout
         while True:
+            self.ticks_time += period
             if each is not None:
                 each()
             self.bridge.tick()

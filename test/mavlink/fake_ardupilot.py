@@ -208,6 +208,11 @@ class FakeArduCopter:
         with self.lock:
             self.conn.mav.send(msg)
 
+    def reboot(self, boot_ms: int = 0):
+        """Restart the boot clock (a reboot): time_boot_ms continues from ``boot_ms``."""
+        with self.lock:
+            self._t0 = time.monotonic() - boot_ms / 1000.0
+
     def boot_ms(self) -> int:
         return int((time.monotonic() - self._t0) * 1000.0)
 

@@ -105,7 +105,11 @@ def test_whole_landing_ends_on_the_pad(graph, peer):
     final = peer.enu_position()
     assert np.linalg.norm(final[:2] - PAD[:2]) < 0.05, final     # m
     assert abs(final[2] - PAD[2]) < 0.02
-    assert bridge.bridge.counters.values.get('forwarded', 0) > 200
+    # the maneuver went through the gate: opened by LANDING, closed by on_done (no counts
+    # per wall second: > 200 forwarded failed on a loaded machine)
+    assert bridge.bridge.counters.values.get('forwarded', 0) > 0
+    assert any('READY -> FORWARDING' in e and 'WAITING -> LANDING' in e for e in harness.events)
+    assert any('FORWARDING -> PROCEDURE' in e and 'on_done land' in e for e in harness.events)
     assert peer.rejected == []
     assert graph.spin_until(lambda: harness.status.get('vehicle/landed_state') == 'ON_GROUND'
                             and harness.status.get('vehicle/armed') is False, 3.0)
@@ -164,3 +168,57 @@ def test_malformed_setpoints_refused_and_parameters_checked(graph, peer):
     with pytest.raises(ValueError, match="'setpoint_timeout'"):
         MavlinkBridgeNode(context=graph.context, parameter_overrides=[
             Parameter('fcu_url', value=peer.url), Parameter('setpoint_timeout', value=50.0)])
+
+
+def _runtime_bad(spec):
+    if spec.kind in ('float', 'int'):
+        kind = float if spec.kind == 'float' else int
+        return [kind(spec.high) + kind(1), kind(spec.low) - kind(1)]
+    if spec.kind == 'vector3':
+        return [[spec.high * 2.0] * 3]
+    if spec.kind == 'choice':
+        return ['nonsense']
+    return []
+
+
+def test_every_parameter_out_of_range_at_runtime_is_named(graph, peer):
+    from dmp_otsa_ros.mavlink.config import BRIDGE_PARAM_SPECS
+    bridge = bridge_node(graph, peer)
+    before = bridge.bridge.config
+    tried = 0
+    for name, spec in BRIDGE_PARAM_SPECS.items():
+        for value in _runtime_bad(spec):
+            result = bridge.set_parameters([Parameter(name, value=value)])[0]
+            assert not result.successful, (name, value)
+            assert name in result.reason, (name, result.reason)
+            tried += 1
+    assert tried > 30 and bridge.bridge.config == before
+
+
+def test_wrong_frame_setpoint_and_mocap_refused(graph, peer):
+    from geometry_msgs.msg import PoseStamped
+    bridge = bridge_node(graph, peer, mocap_max_rate_hz=0.0)
+    harness = graph.add(Harness(context=graph.context))
+    peer.hover_guided((0.0, 0.0, 1.5))
+    harness.publish_state('WAITING')
+    assert graph.spin_until(lambda: harness.status.get('vehicle/guided') is True, 5.0)
+    harness.publish_state('LANDING')
+    assert graph.spin_until(lambda: bridge.bridge.gate.state.value == 'FORWARDING', 5.0)
+    tf = Transform()
+    tf.translation.z, tf.rotation.w = 1.5, 1.0
+    msg = MultiDOFJointTrajectory()
+    msg.header.frame_id = 'odom'
+    msg.header.stamp = bridge.get_clock().now().to_msg()
+    msg.points = [MultiDOFJointTrajectoryPoint(transforms=[tf], velocities=[Twist()],
+                                               accelerations=[Twist()])]
+    harness.setpoints.publish(msg)
+    pose = PoseStamped()
+    pose.header.frame_id = 'odom'
+    pose.header.stamp = bridge.get_clock().now().to_msg()
+    pose.pose.orientation.w = 1.0
+    mocap = harness.create_publisher(PoseStamped, 'vehicle/mocap_pose', qos.SENSOR_QOS)
+    values = bridge.bridge.counters.values
+    assert graph.spin_until(lambda: (mocap.publish(pose), values.get('dropped_mocap', 0))[1]
+                            and values.get('refused_malformed', 0) >= 1, 5.0)
+    graph.spin_for(0.2)
+    assert peer.setpoints == [] and peer.vision == []
