@@ -222,3 +222,40 @@ def test_wrong_frame_setpoint_and_mocap_refused(graph, peer):
                             and values.get('refused_malformed', 0) >= 1, 5.0)
     graph.spin_for(0.2)
     assert peer.setpoints == [] and peer.vision == []
+
+
+def test_planner_process_killed_mid_maneuver_watchdog_holds(graph, peer):
+    """planner_node in its own process, SIGKILLed mid-landing: the bridge holds the vehicle."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    bridge = bridge_node(graph, peer, setpoint_timeout=0.5)
+    harness = graph.add(Harness(context=graph.context))
+    peer.hover_guided((0.0, 0.0, 1.5))
+    planner = subprocess.Popen(
+        [sys.executable, '-m', 'dmp_otsa_ros.nodes.planner_node', '--ros-args',
+         '-p', 'vehicle_timeout:=1.0', '-p', 'goal_timeout:=1.0'],
+        env=dict(os.environ), stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:
+        assert graph.spin_until(lambda: harness.planner_states[-1:] == ['WAITING']
+                                and harness.status.get('vehicle/guided') is True, 30.0), \
+            (harness.planner_states, harness.events)
+        assert graph.call(harness, 'planner/start', timeout=30.0).success
+        gate = bridge.bridge.gate
+        assert graph.spin_until(lambda: gate.state.value == 'FORWARDING'
+                                and bridge.bridge.counters.values.get('forwarded', 0) >= 10,
+                                10.0), harness.events
+        planner.send_signal(signal.SIGKILL)
+        planner.wait(timeout=10.0)
+        killed_at = peer.enu_position()
+        assert graph.spin_until(lambda: gate.state.value == 'HOLDING', 5.0), harness.events
+        assert graph.spin_until(lambda: any('setpoint watchdog' in e for e in harness.events),
+                                3.0)
+        assert graph.spin_until(lambda: np.linalg.norm(peer.vehicle.velocity) < 0.05, 8.0)
+        assert np.linalg.norm(peer.enu_position() - killed_at) < 1.5
+        assert graph.spin_until(lambda: harness.status.get('vehicle/guided') is False, 3.0)
+    finally:
+        if planner.poll() is None:
+            planner.kill()
+            planner.wait(timeout=10.0)
