@@ -11,10 +11,13 @@ topic                      type             meaning (published on change and at 
 ``vehicle/landed_state``   std_msgs/String  EXTENDED_SYS_STATE: ``UNDEFINED``, ``ON_GROUND``,
                                             ``IN_AIR``, ``TAKEOFF``, ``LANDING``
 ``vehicle/link``           std_msgs/Bool    autopilot heartbeats heard within ``link_timeout``
-``vehicle/guided``         std_msgs/Bool    the bridge forwards ``planner/setpoint``: link up,
-                                            GUIDED, armed, not interrupted (pilot take-over,
-                                            link loss, watchdog), no bridge procedure running.
-                                            A planner should abort a landing when it is false.
+``vehicle/guided``         std_msgs/Bool    the bridge forwards ``planner/setpoint`` now, or
+                                            will forward the next maneuver's: setpoint gate
+                                            READY or FORWARDING (docs/setpoint_gate.md).
+                                            False after an interruption (pilot take-over,
+                                            link loss, watchdog, a procedure) until a new
+                                            maneuver or a take-off. A planner should abort a
+                                            landing when it is false.
 ``vehicle/event``          std_msgs/String  one line per bridge event (link lost, refused
                                             COMMAND_ACK by MAV_RESULT name, watchdog hold,
                                             clamped/refused setpoint), ``LEVEL: text``

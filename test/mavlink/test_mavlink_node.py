@@ -124,16 +124,18 @@ def test_pilot_takeover_aborts_and_land_service(graph, peer):
     assert graph.spin_until(lambda: harness.status.get('vehicle/guided') is True, 5.0)
     assert graph.spin_until(lambda: harness.planner_states[-1:] == ['WAITING'], 5.0)
     assert graph.call(harness, 'planner/start', timeout=30.0).success
-    assert graph.spin_until(lambda: len(peer.setpoints) > 20, 3.0)
+    gate = bridge.bridge.gate
+    assert graph.spin_until(lambda: gate.state.value == 'FORWARDING' and peer.setpoints, 10.0)
     peer.pilot_set_mode('LOITER')                    # the pilot's mode switch
-    assert graph.spin_until(lambda: harness.planner_states[-1:] == ['ABORTED'], 3.0)
+    assert graph.spin_until(lambda: harness.planner_states[-1:] == ['ABORTED'], 5.0)
     assert harness.status['vehicle/mode'] == 'LOITER'
-    assert harness.status['vehicle/guided'] is False
-    # until its next heartbeat (1 Hz) ArduPilot ignores the setpoints; then none are sent
-    graph.spin_until(lambda: False, 0.1)          # what was already on the wire arrives
-    n = len(peer.setpoints) + peer.ignored_setpoints
-    graph.spin_until(lambda: False, 0.5)
-    assert len(peer.setpoints) + peer.ignored_setpoints == n
+    assert graph.spin_until(lambda: harness.status['vehicle/guided'] is False, 3.0)
+    assert gate.state.value == 'INTERRUPTED' and 'LOITER' in gate.reason
+    # nothing forwarded once the bridge heard the mode change. Counted at the bridge, not
+    # on the wire: datagrams sent before it may reach the loaded fake late.
+    forwarded = bridge.bridge.counters.values['forwarded']
+    graph.spin_for(0.5)
+    assert bridge.bridge.counters.values['forwarded'] == forwarded
     response = graph.call(harness, 'vehicle/land', timeout=30.0)
     assert response.success and 'LAND' in response.message
     assert peer.mode == 9
