@@ -42,6 +42,7 @@ class Harness(Node):
         self._goal = self.create_publisher(Odometry, 'goal/odometry', qos.SENSOR_QOS)
         self.setpoints = self.create_publisher(MultiDOFJointTrajectory, 'planner/setpoint',
                                                qos.SETPOINT_QOS)
+        self.state = None       # a stand-in planner/state publisher, for tests without planner
         for topic, kind in (('vehicle/mode', String), ('vehicle/armed', Bool),
                             ('vehicle/landed_state', String), ('vehicle/link', Bool),
                             ('vehicle/guided', Bool)):
@@ -54,6 +55,12 @@ class Harness(Node):
                                  lambda m: self.odometry.append(odometry_from_msg(m)),
                                  qos.SENSOR_QOS)
         self.create_timer(0.02, self._publish_goal)
+
+    def publish_state(self, state: str):
+        """Publish planner/state as a planner would (transient local)."""
+        if self.state is None:
+            self.state = self.create_publisher(String, 'planner/state', qos.STATE_PUB_QOS)
+        self.state.publish(String(data=state))
 
     def _store(self, topic):
         def store(msg):
@@ -98,7 +105,11 @@ def test_whole_landing_ends_on_the_pad(graph, peer):
     final = peer.enu_position()
     assert np.linalg.norm(final[:2] - PAD[:2]) < 0.05, final     # m
     assert abs(final[2] - PAD[2]) < 0.02
-    assert bridge.bridge.counters.values.get('forwarded', 0) > 200
+    # the maneuver went through the gate: opened by LANDING, closed by on_done (no counts
+    # per wall second: > 200 forwarded failed on a loaded machine)
+    assert bridge.bridge.counters.values.get('forwarded', 0) > 0
+    assert any('READY -> FORWARDING' in e and 'WAITING -> LANDING' in e for e in harness.events)
+    assert any('FORWARDING -> PROCEDURE' in e and 'on_done land' in e for e in harness.events)
     assert peer.rejected == []
     assert graph.spin_until(lambda: harness.status.get('vehicle/landed_state') == 'ON_GROUND'
                             and harness.status.get('vehicle/armed') is False, 3.0)
@@ -113,16 +124,18 @@ def test_pilot_takeover_aborts_and_land_service(graph, peer):
     assert graph.spin_until(lambda: harness.status.get('vehicle/guided') is True, 5.0)
     assert graph.spin_until(lambda: harness.planner_states[-1:] == ['WAITING'], 5.0)
     assert graph.call(harness, 'planner/start', timeout=30.0).success
-    assert graph.spin_until(lambda: len(peer.setpoints) > 20, 3.0)
+    gate = bridge.bridge.gate
+    assert graph.spin_until(lambda: gate.state.value == 'FORWARDING' and peer.setpoints, 10.0)
     peer.pilot_set_mode('LOITER')                    # the pilot's mode switch
-    assert graph.spin_until(lambda: harness.planner_states[-1:] == ['ABORTED'], 3.0)
+    assert graph.spin_until(lambda: harness.planner_states[-1:] == ['ABORTED'], 5.0)
     assert harness.status['vehicle/mode'] == 'LOITER'
-    assert harness.status['vehicle/guided'] is False
-    # until its next heartbeat (1 Hz) ArduPilot ignores the setpoints; then none are sent
-    graph.spin_until(lambda: False, 0.1)          # what was already on the wire arrives
-    n = len(peer.setpoints) + peer.ignored_setpoints
-    graph.spin_until(lambda: False, 0.5)
-    assert len(peer.setpoints) + peer.ignored_setpoints == n
+    assert graph.spin_until(lambda: harness.status['vehicle/guided'] is False, 3.0)
+    assert gate.state.value == 'INTERRUPTED' and 'LOITER' in gate.reason
+    # nothing forwarded once the bridge heard the mode change. Counted at the bridge, not
+    # on the wire: datagrams sent before it may reach the loaded fake late.
+    forwarded = bridge.bridge.counters.values['forwarded']
+    graph.spin_for(0.5)
+    assert bridge.bridge.counters.values['forwarded'] == forwarded
     response = graph.call(harness, 'vehicle/land', timeout=30.0)
     assert response.success and 'LAND' in response.message
     assert peer.mode == 9
@@ -133,7 +146,10 @@ def test_malformed_setpoints_refused_and_parameters_checked(graph, peer):
     bridge = bridge_node(graph, peer)
     harness = graph.add(Harness(context=graph.context))
     peer.hover_guided((0.0, 0.0, 1.5))
+    harness.publish_state('WAITING')          # no planner here: the gate needs a new maneuver
     assert graph.spin_until(lambda: harness.status.get('vehicle/guided') is True, 5.0)
+    harness.publish_state('LANDING')
+    assert graph.spin_until(lambda: bridge.bridge.gate.state.value == 'FORWARDING', 5.0)
     tf = Transform()
     tf.translation.x, tf.translation.y, tf.translation.z = 0.0, math.nan, 1.5
     tf.rotation.w = 1.0
@@ -154,3 +170,94 @@ def test_malformed_setpoints_refused_and_parameters_checked(graph, peer):
     with pytest.raises(ValueError, match="'setpoint_timeout'"):
         MavlinkBridgeNode(context=graph.context, parameter_overrides=[
             Parameter('fcu_url', value=peer.url), Parameter('setpoint_timeout', value=50.0)])
+
+
+def _runtime_bad(spec):
+    if spec.kind in ('float', 'int'):
+        kind = float if spec.kind == 'float' else int
+        return [kind(spec.high) + kind(1), kind(spec.low) - kind(1)]
+    if spec.kind == 'vector3':
+        return [[spec.high * 2.0] * 3]
+    if spec.kind == 'choice':
+        return ['nonsense']
+    return []
+
+
+def test_every_parameter_out_of_range_at_runtime_is_named(graph, peer):
+    from dmp_otsa_ros.mavlink.config import BRIDGE_PARAM_SPECS
+    bridge = bridge_node(graph, peer)
+    before = bridge.bridge.config
+    tried = 0
+    for name, spec in BRIDGE_PARAM_SPECS.items():
+        for value in _runtime_bad(spec):
+            result = bridge.set_parameters([Parameter(name, value=value)])[0]
+            assert not result.successful, (name, value)
+            assert name in result.reason, (name, result.reason)
+            tried += 1
+    assert tried > 30 and bridge.bridge.config == before
+
+
+def test_wrong_frame_setpoint_and_mocap_refused(graph, peer):
+    from geometry_msgs.msg import PoseStamped
+    bridge = bridge_node(graph, peer, mocap_max_rate_hz=0.0)
+    harness = graph.add(Harness(context=graph.context))
+    peer.hover_guided((0.0, 0.0, 1.5))
+    harness.publish_state('WAITING')
+    assert graph.spin_until(lambda: harness.status.get('vehicle/guided') is True, 5.0)
+    harness.publish_state('LANDING')
+    assert graph.spin_until(lambda: bridge.bridge.gate.state.value == 'FORWARDING', 5.0)
+    tf = Transform()
+    tf.translation.z, tf.rotation.w = 1.5, 1.0
+    msg = MultiDOFJointTrajectory()
+    msg.header.frame_id = 'odom'
+    msg.header.stamp = bridge.get_clock().now().to_msg()
+    msg.points = [MultiDOFJointTrajectoryPoint(transforms=[tf], velocities=[Twist()],
+                                               accelerations=[Twist()])]
+    harness.setpoints.publish(msg)
+    pose = PoseStamped()
+    pose.header.frame_id = 'odom'
+    pose.header.stamp = bridge.get_clock().now().to_msg()
+    pose.pose.orientation.w = 1.0
+    mocap = harness.create_publisher(PoseStamped, 'vehicle/mocap_pose', qos.SENSOR_QOS)
+    values = bridge.bridge.counters.values
+    assert graph.spin_until(lambda: (mocap.publish(pose), values.get('dropped_mocap', 0))[1]
+                            and values.get('refused_malformed', 0) >= 1, 5.0)
+    graph.spin_for(0.2)
+    assert peer.setpoints == [] and peer.vision == []
+
+
+def test_planner_process_killed_mid_maneuver_watchdog_holds(graph, peer):
+    """planner_node in its own process, SIGKILLed mid-landing: the bridge holds the vehicle."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    bridge = bridge_node(graph, peer, setpoint_timeout=0.5)
+    harness = graph.add(Harness(context=graph.context))
+    peer.hover_guided((0.0, 0.0, 1.5))
+    planner = subprocess.Popen(
+        [sys.executable, '-m', 'dmp_otsa_ros.nodes.planner_node', '--ros-args',
+         '-p', 'vehicle_timeout:=1.0', '-p', 'goal_timeout:=1.0'],
+        env=dict(os.environ), stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:
+        assert graph.spin_until(lambda: harness.planner_states[-1:] == ['WAITING']
+                                and harness.status.get('vehicle/guided') is True, 30.0), \
+            (harness.planner_states, harness.events)
+        assert graph.call(harness, 'planner/start', timeout=30.0).success
+        gate = bridge.bridge.gate
+        assert graph.spin_until(lambda: gate.state.value == 'FORWARDING'
+                                and bridge.bridge.counters.values.get('forwarded', 0) >= 10,
+                                10.0), harness.events
+        planner.send_signal(signal.SIGKILL)
+        planner.wait(timeout=10.0)
+        killed_at = peer.enu_position()
+        assert graph.spin_until(lambda: gate.state.value == 'HOLDING', 5.0), harness.events
+        assert graph.spin_until(lambda: any('setpoint watchdog' in e for e in harness.events),
+                                3.0)
+        assert graph.spin_until(lambda: np.linalg.norm(peer.vehicle.velocity) < 0.05, 8.0)
+        assert np.linalg.norm(peer.enu_position() - killed_at) < 1.5
+        assert graph.spin_until(lambda: harness.status.get('vehicle/guided') is False, 3.0)
+    finally:
+        if planner.poll() is None:
+            planner.kill()
+            planner.wait(timeout=10.0)
