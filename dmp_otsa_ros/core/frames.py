@@ -24,12 +24,17 @@ import math
 import numpy as np
 
 __all__ = [
+    'WORLD_FRAME', 'BODY_FRAME', 'GOAL_CHILD_FRAME',
     'enu_to_ned', 'ned_to_enu', 'flu_to_frd', 'frd_to_flu',
     'quat_multiply', 'xyzw_to_wxyz', 'wxyz_to_xyzw',
     'quat_enu_flu_to_ned_frd', 'quat_ned_frd_to_enu_flu',
     'yaw_enu_to_ned', 'yaw_ned_to_enu', 'wrap_pi',
     'yaw_to_quat_xyzw', 'quat_xyzw_to_yaw', 'quat_xyzw_to_rotation',
 ]
+
+WORLD_FRAME = 'map'            #: the world frame of every topic (ENU)
+BODY_FRAME = 'base_link'       #: the vehicle body frame (FLU), child of vehicle/odometry
+GOAL_CHILD_FRAME = 'landing_pad'  #: child frame of goal/odometry (pad centre, z up, x heading)
 
 _S = math.sqrt(0.5)
 _Q_ENU_NED = np.array([_S, _S, 0.0, 0.0])   # xyzw: pi about (1, 1, 0)/sqrt(2)

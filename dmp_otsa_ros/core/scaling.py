@@ -8,7 +8,7 @@ One :class:`TemporalScaling` serves both planners of the paper:
 In both, ``tau`` follows ``tau_g`` by eq. 15 / 21,
 ``tau' = -kappa_tau (tau - tau_g) + tau_g'``.
 
-Choices where the paper is ambiguous (see README "Implementation notes"):
+Choices where the paper is ambiguous (see docs/design.md, "Implementation notes"):
 
 * eq. 23 is implemented as the low-pass filter the text describes,
   ``e_t = (1 - alpha_e) |y_s - y| + alpha_e e_{t-1}`` (the printed minus sign gives

@@ -12,13 +12,11 @@ from __future__ import annotations
 
 import os
 
+from dmp_otsa_ros.core.frames import BODY_FRAME, WORLD_FRAME
 from dmp_otsa_ros.core.params import ParamSpec
 from dmp_otsa_ros.sim.scenario import load_scenario, scenario_dir, scenario_from_mapping
 
 __all__ = ['SPECS', 'resolve_scenario', 'scenario_of', 'config']
-
-WORLD_FRAME = 'map'       # as dmp_otsa_ros.ros.convert (kept ROS-free here)
-BODY_FRAME = 'base_link'
 
 _V = (-1000.0, 1000.0)
 SPECS = (

@@ -28,22 +28,14 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
 from dmp_otsa_ros.core.frames import yaw_to_quat_xyzw
-from dmp_otsa_ros.core.params import ParamSpec
-from dmp_otsa_ros.core.tracking import TRACKER_PARAM_SPECS, GoalTracker, TrackerParams
+from dmp_otsa_ros.core.tracking import GoalTracker, TrackerParams
+from dmp_otsa_ros.nodes.goal_tracker_config import NODE_SPECS, SPECS
 from dmp_otsa_ros.ros import qos
-from dmp_otsa_ros.ros.convert import GOAL_CHILD_FRAME, WORLD_FRAME, odometry_to_msg, pose_from_msg
+from dmp_otsa_ros.ros.convert import odometry_to_msg, pose_from_msg
 from dmp_otsa_ros.ros.parameters import NodeParameters
 from dmp_otsa_ros.ros.spin import run_node
 
-NODE_SPECS = (
-    ParamSpec('publish_rate_hz', 50.0, 'float', 'rate of goal/odometry', 1.0, 1000.0,
-              unit='Hz'),
-    ParamSpec('frame_id', WORLD_FRAME, 'string',
-              'the frame goal/pose must be in, and the header frame of goal/odometry'),
-    ParamSpec('child_frame_id', GOAL_CHILD_FRAME, 'string',
-              'child frame of goal/odometry (the pad frame; the twist is expressed in it)'),
-)
-SPECS = tuple(TRACKER_PARAM_SPECS.values()) + NODE_SPECS
+__all__ = ['NODE_SPECS', 'SPECS', 'GoalTrackerNode', 'main']
 
 
 def _config(values: dict):

@@ -40,7 +40,9 @@ from nav_msgs.msg import Odometry
 from std_msgs.msg import Float64, String
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-from dmp_otsa_ros.core.frames import quat_xyzw_to_rotation, quat_xyzw_to_yaw, yaw_to_quat_xyzw
+from dmp_otsa_ros.core.frames import (BODY_FRAME, GOAL_CHILD_FRAME, WORLD_FRAME,
+                                      quat_xyzw_to_rotation, quat_xyzw_to_yaw,
+                                      yaw_to_quat_xyzw)
 
 __all__ = [
     'WORLD_FRAME', 'BODY_FRAME', 'GOAL_CHILD_FRAME',
@@ -50,10 +52,6 @@ __all__ = [
     'Setpoint', 'setpoint_to_msg', 'setpoint_from_msg',
     'float64_msg', 'string_msg', 'finite_vector',
 ]
-
-WORLD_FRAME = 'map'            #: the world frame of every topic (ENU)
-BODY_FRAME = 'base_link'       #: the vehicle body frame (FLU), child of vehicle/odometry
-GOAL_CHILD_FRAME = 'landing_pad'  #: child frame of goal/odometry (pad centre, z up, x heading)
 
 _NS = 1_000_000_000
 _INT32_MAX = 2 ** 31 - 1

@@ -91,7 +91,7 @@ class ArduCopterGains:
         check_number('angle_max_deg', self.angle_max_deg, 1.0, 80.0)
 
 
-#: ArduPilot parameter (and source) behind every gain, for docs and the README.
+#: ArduPilot parameter (and source) behind every gain, for docs/simulation.md.
 GAIN_SOURCES = {
     'pos_xy_p': 'PSC_POSXY_P', 'vel_xy_p': 'PSC_VELXY_P', 'vel_xy_i': 'PSC_VELXY_I',
     'vel_xy_d': 'PSC_VELXY_D', 'vel_xy_imax': 'PSC_VELXY_IMAX',

@@ -1,0 +1,1 @@
+"""dmp_otsa_ros.tools: maintenance scripts (no ROS)."""
