@@ -6,7 +6,7 @@ from setuptools import find_packages, setup
 
 PACKAGE = 'dmp_otsa_ros'
 
-# Console scripts of ../shared/INTERFACE.md, each added once it works.
+# Console scripts of docs/interface.md, each added once it works.
 CONSOLE_SCRIPTS = [
     'planner_node = dmp_otsa_ros.nodes.planner_node:main',
     'goal_tracker_node = dmp_otsa_ros.nodes.goal_tracker_node:main',

@@ -69,7 +69,7 @@ __all__ = ['State', 'SUPERVISOR_PARAM_SPECS', 'SupervisorParams', 'Command', 'Ti
 
 
 class State(str, Enum):
-    """The planner states of ../shared/INTERFACE.md (``planner/state``)."""
+    """The planner states of docs/interface.md (``planner/state``)."""
 
     IDLE = 'IDLE'
     WAITING = 'WAITING'

@@ -14,7 +14,7 @@ Topics (QoS from :mod:`dmp_otsa_ros.ros.qos`)
          STATE_PUB_QOS) on every change and at 1 Hz; ``planner/phase``,
          ``planner/tau`` (Float64, TELEMETRY_QOS) every LANDING tick.
 Services: ``planner/start``, ``planner/abort`` (std_srvs/Trigger).
-Parameters: every planner parameter of INTERFACE.md (PLANNER_PARAM_SPECS) and the
+Parameters: every planner parameter of docs/interface.md (PLANNER_PARAM_SPECS) and the
 supervisor's (SUPERVISOR_PARAM_SPECS), with descriptors and ranges; an
 out-of-range value is refused at start-up (ValueError naming it) and at runtime;
 accepted changes while LANDING are deferred to the next maneuver (logged).

@@ -1,6 +1,6 @@
 """Every ROS message <-> numpy conversion of the package, in one place.
 
-Conventions (REP-103/105, ../shared/INTERFACE.md): positions, velocities and
+Conventions (REP-103/105, docs/interface.md): positions, velocities and
 accelerations are ENU in frame ``map``; quaternions are ``(x, y, z, w)``; time
 stamps on the numpy side are float seconds (``stamp``) plus exact integer
 nanoseconds (``stamp_ns``) for ordering and duplicate checks.

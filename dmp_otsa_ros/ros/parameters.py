@@ -82,7 +82,7 @@ def descriptor_from_spec(spec: ParamSpec, read_only: bool = False) -> ParameterD
 
 
 def planner_descriptors() -> Dict[str, ParameterDescriptor]:
-    """Descriptors of every planner parameter of ../shared/INTERFACE.md."""
+    """Descriptors of every planner parameter of docs/interface.md."""
     return {name: descriptor_from_spec(spec) for name, spec in PLANNER_PARAM_SPECS.items()}
 
 

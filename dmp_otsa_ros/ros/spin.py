@@ -15,7 +15,7 @@ def run_node(factory: Callable[[], Node], name: str, args=None,
              refusals: Tuple[Type[BaseException], ...] = (ValueError,)) -> int:
     """Run the node ``factory()`` builds until shutdown; return the exit status.
 
-    The node is built before the ``try`` (DESIGN.md): if building it raises one of
+    The node is built before the ``try`` (docs/design.md): if building it raises one of
     ``refusals`` (a parameter out of range, a bad scenario, a link that cannot
     open) the reason is logged as fatal under ``name`` and the status is 1.
     Ctrl-C and an external shutdown end the spin normally (status 0).

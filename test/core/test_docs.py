@@ -6,7 +6,9 @@ checked in the full suite.
 """
 
 import importlib.util
+import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -77,3 +79,17 @@ def test_the_spec_tables_import_without_ros():
             'assert not bad, bad\n')
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     subprocess.run([sys.executable, '-c', code], env=env, check=True)
+
+
+def test_interface_planner_defaults_are_the_code_defaults():
+    from dmp_otsa_ros.core.params import PLANNER_PARAM_SPECS
+    text = (ROOT / 'docs' / 'interface.md').read_text()
+    section = text.split('## Planner parameters', 1)[1].split('\n## ', 1)[0]
+    listed = dict(re.findall(r'`(\w+)` (\[[^\]]*\]|"\w+"|`"\w+"`|-?\d+(?:\.\d+)?)', section))
+    assert len(listed) >= 17 and set(listed) <= set(PLANNER_PARAM_SPECS)
+    for name, value in listed.items():
+        expected = PLANNER_PARAM_SPECS[name].default
+        got = json.loads(value.strip('`'))
+        if isinstance(expected, tuple):
+            expected = list(expected)
+        assert got == expected, f'docs/interface.md: {name} = {value}, the code says {expected!r}'
