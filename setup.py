@@ -34,7 +34,8 @@ setup(
         # The ROS 2 Jazzy wheels from PyPI, for a machine without a ROS install.
         'ros': ['ros-jazzy-rclpy', 'ros-jazzy-common-interfaces',
                 'ros-jazzy-rmw-fastrtps-cpp'],
-        'test': ['pytest', 'hypothesis'],
+        # flake8 and pydocstyle: test/test_flake8.py and test/test_pep257.py.
+        'test': ['pytest', 'hypothesis', 'flake8', 'pydocstyle'],
     },
     zip_safe=True,
     maintainer='dmp_otsa_ros maintainers',
