@@ -1,4 +1,5 @@
-"""After `colcon build`: check the installed layout, and that each executable starts.
+"""
+After `colcon build`: check the installed layout, and that each executable starts.
 
 Usage: python .ci/check_installed.py INSTALL_BASE SOURCE_DIR
 

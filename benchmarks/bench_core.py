@@ -1,4 +1,5 @@
-"""Benchmark of the core planner: one OTSA step (N = 300, 3 DoF) and the fit.
+"""
+Benchmark of the core planner: one OTSA step (N = 300, 3 DoF) and the fit.
 
 Run: ``python benchmarks/bench_core.py [--steps 20000]``. Prints figures; asserts
 nothing (targets: step <= 10 us median, fit <= 20 ms). If movement_primitives is
@@ -70,7 +71,7 @@ def time_movement_primitives(steps: int):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     ap.add_argument('--steps', type=int, default=20000)
     args = ap.parse_args()
     print(f'machine: {platform.processor() or platform.machine()}, '

@@ -1,4 +1,5 @@
-"""Benchmark of the 100 Hz loop with the graph running, beside a bare rclpy floor.
+"""
+Benchmark of the 100 Hz loop with the graph running, beside a bare rclpy floor.
 
 Run: ``python benchmarks/bench_loop.py [--seconds 60] [--scenario ivb_impulse]``.
 Prints figures and the issue's targets; asserts nothing.
@@ -57,7 +58,7 @@ def _wait_until(t_mono: float) -> None:
 
 
 def _executor(kind: str):
-    """The executor of a role: rclpy.spin()'s SingleThreadedExecutor, or the EventsExecutor."""
+    """Return a role's executor: rclpy.spin()'s SingleThreadedExecutor, or the EventsExecutor."""
     if kind == 'events':
         from rclpy.experimental import EventsExecutor
         return EventsExecutor()
@@ -364,7 +365,7 @@ def report(results: dict, seconds: float, load0: str, load1: str, executor: str)
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().split('\n')[0])
     parser.add_argument('--seconds', type=float, default=60.0, help='measured window (s)')
     parser.add_argument('--scenario', default='ivb_impulse',
                         help='scenario of dynamics_node (a stationary pad lands repeatably)')

@@ -1,4 +1,5 @@
-"""Tracker tuning figures for docs/tuning.md: a pad at 0.4 m/s along y, then a dead stop.
+"""
+Tracker tuning figures for docs/tuning.md: a pad at 0.4 m/s along y, then a dead stop.
 
 100 Hz poses with seeded Gaussian noise, core GoalTracker with the defaults except
 the process noise and measurement noise of each row. Prints a markdown table: the

@@ -1,4 +1,5 @@
-"""The companion computer: planner_node, goal_tracker_node and mavlink_bridge_node.
+"""
+The companion computer: planner_node, goal_tracker_node and mavlink_bridge_node.
 
     ros2 launch dmp_otsa_ros companion.launch.py [namespace:=uav1]
 

@@ -1,4 +1,5 @@
-"""The simulated graph: planner_node, goal_tracker_node and dynamics_node.
+"""
+The simulated graph: planner_node, goal_tracker_node and dynamics_node.
 
     ros2 launch dmp_otsa_ros sim.launch.py [scenario:=ivc_moving_goal] \
         [use_sim_time:=true] [namespace:=uav1]

@@ -1,4 +1,5 @@
-"""Test session set-up: keep DDS on this machine, on a domain of our own.
+"""
+Test session set-up: keep DDS on this machine, on a domain of our own.
 
 This runs before any test module is imported, so before rclpy is: the RMW reads
 both variables when a context is initialised.

@@ -1,4 +1,5 @@
-"""A graph per test for topic-level tests (shared by test/ros and test/mavlink).
+"""
+A graph per test for topic-level tests (shared by test/ros and test/mavlink).
 
 Every test gets its own ``rclpy.Context`` (``Graph``), builds its nodes with
 ``context=graph.context`` and spins them in one executor until a predicate holds
@@ -46,7 +47,8 @@ class Graph:
 
     def call(self, node: Node, service: str, timeout: float = 5.0,
              ready_timeout: float = 5.0) -> Trigger.Response:
-        """Call a std_srvs/Trigger service from ``node`` and spin until the response.
+        """
+        Call a std_srvs/Trigger service from ``node`` and spin until the response.
 
         Waits ``ready_timeout`` s for the service and ``timeout`` s for its answer.
         ``self.sent`` / ``self.answered``: wall times just before the request went

@@ -1,4 +1,5 @@
-"""flake8 over the whole repository, configured by setup.cfg's [flake8] (99 columns).
+"""
+flake8 over the whole repository, configured by setup.cfg's [flake8] (99 columns).
 
 The ament_python way (ament_flake8's test_flake8.py), with the PyPI flake8 of the
 ``test`` extra, so it runs in a venv without a ROS install.

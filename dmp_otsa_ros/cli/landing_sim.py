@@ -1,4 +1,5 @@
-"""landing_sim: the whole graph on the simulated airframe, one scenario, a result.
+"""
+landing_sim: the whole graph on the simulated airframe, one scenario, a result.
 
 ::
 

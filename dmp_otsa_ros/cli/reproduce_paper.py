@@ -1,4 +1,5 @@
-"""``reproduce_paper``: the paper's simulation experiments on the ROS-free simulator.
+"""
+``reproduce_paper``: the paper's simulation experiments on the ROS-free simulator.
 
 Runs every scenario of ``config/scenarios/`` used by the paper's Section IV (and the
 simulated stand-ins of Section V) with DMP-OTSA and DMP-NOA, prints one table with

@@ -1,4 +1,5 @@
-"""Discrete DMP pieces: canonical system, Gaussian basis, LWR fit, transformation systems.
+"""
+Discrete DMP pieces: canonical system, Gaussian basis, LWR fit, transformation systems.
 
 Equations are those of the paper (numbers in brackets):
 
@@ -41,7 +42,8 @@ _WINDOW = 5
 
 
 def classical_tau_zdot(y, z, g, y0, f, alpha_y, beta_y):
-    """Right-hand side of eq. 1: ``alpha_y (beta_y (g - y) - z) + diag(g - y0) f``.
+    """
+    Right-hand side of eq. 1: ``alpha_y (beta_y (g - y) - z) + diag(g - y0) f``.
 
     Works on floats (one axis) and on arrays alike.
     """
@@ -54,7 +56,8 @@ def coupled_tau_zdot(y, z, g, y0, f, alpha_y, beta_y, coupling):
 
 
 def moving_goal_tau_zdot(y, z, g, g_dot, y0, f, s, tau, alpha_y, beta_y):
-    """Right-hand side of eq. 12 / 17.
+    """
+    Right-hand side of eq. 12 / 17.
 
     ``(1 - s) alpha_y (beta_y (g - y) + tau (g' - y')) + diag(g - y0) f(s)`` with
     ``y' = z / tau``, so ``tau (g' - y') = tau g' - z``. Floats or arrays.
@@ -64,7 +67,8 @@ def moving_goal_tau_zdot(y, z, g, g_dot, y0, f, s, tau, alpha_y, beta_y):
 
 @dataclass(frozen=True)
 class GaussianBasis:
-    """``n`` Gaussian kernels over the phase (eq. 5).
+    """
+    ``n`` Gaussian kernels over the phase (eq. 5).
 
     Centres ``c_i = exp(-alpha_x i / (n - 1))`` are evenly spaced in time over one
     movement (from s = 1 to s = exp(-alpha_x)); widths ``h_i = 1 / (c_i - c_{i+1})^2``
@@ -106,7 +110,8 @@ class GaussianBasis:
 
 
 class ForcingTerm:
-    """The learned forcing term ``f(s)`` of eq. 4 for ``d`` degrees of freedom.
+    """
+    The learned forcing term ``f(s)`` of eq. 4 for ``d`` degrees of freedom.
 
     ``weights`` has shape (n_basis, d). :meth:`__call__` evaluates all kernels
     (arrays of phases); :meth:`at` evaluates one phase using only the kernels
@@ -165,7 +170,8 @@ class ForcingTerm:
 
 def forcing_target(y, dy, ddy, tau, system='otsa', alpha_y=25.0, beta_y=6.25,
                    alpha_x=4.6052):
-    """The forcing values a demonstration needs, through the rollout's own system.
+    """
+    Return the forcing values a demonstration needs, through the rollout's own system.
 
     Solves the chosen transformation system for ``diag(g - y0) f`` along the demo
     (stationary goal ``g = y[-1]``, start ``y0 = y[0]``, ``tau = tau_d``):
@@ -196,7 +202,8 @@ def forcing_target(y, dy, ddy, tau, system='otsa', alpha_y=25.0, beta_y=6.25,
 
 def fit_forcing(positions, dt, n_basis=300, system='otsa', alpha_y=25.0, beta_y=6.25,
                 alpha_x=4.6052, velocities=None, accelerations=None) -> ForcingTerm:
-    """Learn the forcing term from a demonstration by locally weighted regression.
+    """
+    Learn the forcing term from a demonstration by locally weighted regression.
 
     Parameters
     ----------
@@ -204,6 +211,13 @@ def fit_forcing(positions, dt, n_basis=300, system='otsa', alpha_y=25.0, beta_y=
         Demonstrated positions sampled every ``dt`` seconds (any path).
     dt : float
         Sample period (s); the demonstration lasts ``tau_d = (m - 1) dt``.
+    n_basis : int
+        Number N of Gaussian kernels.
+    system : str
+        The transformation system the rollout uses, one of :data:`SYSTEMS` (see
+        :func:`forcing_target`).
+    alpha_y, beta_y, alpha_x : float
+        Gains of the transformation and canonical systems (Table I).
     velocities, accelerations : array_like, optional
         Exact derivatives; by default second-order finite differences.
 
@@ -211,6 +225,7 @@ def fit_forcing(positions, dt, n_basis=300, system='otsa', alpha_y=25.0, beta_y=
     -------
     ForcingTerm
         With weights ``w_i = sum(s psi_i f) / sum(s^2 psi_i)`` per degree of freedom.
+
     """
     y = np.asarray(positions, dtype=float)
     if y.ndim != 2 or y.shape[0] < 3 or not np.all(np.isfinite(y)):

@@ -1,4 +1,5 @@
-"""Frame conventions, in one place (numpy only).
+"""
+Frame conventions, in one place (numpy only).
 
 ROS side (REP-103): world ENU (x east, y north, z up), body FLU (x forward,
 y left, z up), quaternions ordered ``(x, y, z, w)``, yaw counter-clockwise from
@@ -78,7 +79,7 @@ def xyzw_to_wxyz(q) -> np.ndarray:
 
 
 def wxyz_to_xyzw(q) -> np.ndarray:
-    """MAVLink order ``(w, x, y, z)`` to ROS order ``(x, y, z, w)``."""
+    """Reorder a quaternion from MAVLink ``(w, x, y, z)`` to ROS ``(x, y, z, w)``."""
     q = np.asarray(q, dtype=float)
     return np.array([q[1], q[2], q[3], q[0]])
 

@@ -1,4 +1,5 @@
-"""Planner parameters: the one source of names, defaults, ranges and descriptions.
+"""
+Planner parameters: the one source of names, defaults, ranges and descriptions.
 
 Defaults are the paper's Table I (DMP side) and Section IV-B (the demonstration).
 ``config/planner.yaml`` repeats them for ROS users; a test keeps the two equal.
@@ -25,7 +26,8 @@ __all__ = [
 
 @dataclass(frozen=True)
 class ParamSpec:
-    """Name, default, closed range and meaning of one parameter.
+    """
+    Name, default, closed range and meaning of one parameter.
 
     ``kind`` is ``'float'``, ``'int'``, ``'choice'``, ``'vector3'``, ``'bool'`` or
     ``'string'``. For ``'choice'`` the allowed values are ``choices``; for
@@ -43,7 +45,7 @@ class ParamSpec:
     unit: str = ''
 
     def range_text(self) -> str:
-        """The allowed values in words."""
+        """Return the allowed values in words."""
         if self.kind == 'bool':
             return 'true or false'
         if self.kind == 'string':
@@ -183,7 +185,8 @@ def _default(name: str):
 
 @dataclass(frozen=True)
 class PlannerParams:
-    """Validated planner parameters (paper Table I defaults).
+    """
+    Validated planner parameters (paper Table I defaults).
 
     Every field is checked against :data:`PLANNER_PARAM_SPECS` on construction;
     cross-field rules: ``tau_g_min <= tau_g_max``, ``demo_ts_ratio <

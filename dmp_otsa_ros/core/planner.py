@@ -1,4 +1,5 @@
-"""The landing maneuver: a DMP-OTSA (or DMP-NOA) planner stepped with explicit dt.
+"""
+The landing maneuver: a DMP-OTSA (or DMP-NOA) planner stepped with explicit dt.
 
 :class:`LandingPlanner` learns the forcing term once from the paper's prescribed
 landing (Section III-B, IV-B) and then, every step, takes the measured vehicle
@@ -78,7 +79,8 @@ def _vec3(name: str, value) -> list:
 
 
 class LandingPlanner:
-    """DMP-OTSA landing planner (``mode='otsa'``) or the DMP-NOA baseline (``'noa'``).
+    """
+    DMP-OTSA landing planner (``mode='otsa'``) or the DMP-NOA baseline (``'noa'``).
 
     Parameters
     ----------
@@ -87,6 +89,7 @@ class LandingPlanner:
     demonstration : tuple (positions (m, 3), dt), optional
         Any demonstrated path to learn instead of the prescribed landing of
         eq. 24-27; its duration ``(m - 1) dt`` is tau_d.
+
     """
 
     def __init__(self, params: PlannerParams | None = None, demonstration=None):
@@ -147,7 +150,8 @@ class LandingPlanner:
 
     def step(self, dt: float, measured_position, goal, goal_velocity,
              goal_yaw: float | None = None) -> PlannerStep:
-        """Advance the maneuver by ``dt`` seconds and return the setpoint.
+        """
+        Advance the maneuver by ``dt`` seconds and return the setpoint.
 
         ``measured_position`` is the vehicle's position y_s, ``goal`` and
         ``goal_velocity`` the pad's (3-vectors, ENU); ``goal_yaw`` the pad's heading

@@ -1,4 +1,5 @@
-"""Temporal scaling laws: the tracking-error filter and tau (eq. 15-16, 21-23).
+"""
+Temporal scaling laws: the tracking-error filter and tau (eq. 15-16, 21-23).
 
 One :class:`TemporalScaling` serves both planners of the paper:
 
@@ -42,7 +43,8 @@ def low_pass_error(previous: float, error_abs: float, alpha: float) -> float:
 
 
 class TemporalScaling:
-    """State ``(tau, tau_g, e_t)`` of the temporal scaling of one maneuver.
+    """
+    State ``(tau, tau_g, e_t)`` of the temporal scaling of one maneuver.
 
     Parameters
     ----------
@@ -55,6 +57,7 @@ class TemporalScaling:
     error_adaptation : bool
         True for DMP-OTSA, False for DMP-NOA (``k_c`` is then not used; ``e_t``
         is still filtered and reported).
+
     """
 
     def __init__(self, tau_d, demo_distance, kappa_tau, k_c, alpha_e, distance_min,
@@ -69,7 +72,7 @@ class TemporalScaling:
         self.tau = self.tau_g = self.error = 0.0
 
     def distance_tau(self, distance: float) -> float:
-        """The distance term of eq. 16 / 22 (s), with the distance clamped."""
+        """Return the distance term of eq. 16 / 22 (s), with the distance clamped."""
         d = min(max(distance, self.distance_min), self.distance_max)
         return d * self.tau_per_metre
 
@@ -81,7 +84,8 @@ class TemporalScaling:
 
     def update(self, dt: float, distance: float, distance_rate: float,
                error_abs: float) -> float:
-        """Advance by ``dt`` (s); return the new tau (s).
+        """
+        Advance by ``dt`` (s); return the new tau (s).
 
         ``distance`` is ``||g - y0||`` (m), ``distance_rate`` its time derivative
         from the goal velocity (m/s), ``error_abs`` is ``|y_s - y|`` (m).

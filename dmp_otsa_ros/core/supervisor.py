@@ -1,4 +1,5 @@
-"""The planner node's state machine, without ROS: when to land, when to stop, what to hold.
+"""
+The planner node's state machine, without ROS: when to land, when to stop, what to hold.
 
 :class:`Supervisor` owns a :class:`~dmp_otsa_ros.core.planner.LandingPlanner` and
 the latest vehicle and pad data; the node feeds it messages and calls

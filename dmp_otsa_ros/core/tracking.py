@@ -1,4 +1,5 @@
-"""Landing-pad tracking: a constant-velocity Kalman filter (filterpy) with gating.
+"""
+Landing-pad tracking: a constant-velocity Kalman filter (filterpy) with gating.
 
 The paper (Section V-C) estimates the moving platform's position and velocity
 from motion-capture poses with a linear Kalman filter and a constant-velocity
@@ -171,7 +172,8 @@ def _new_filter(dim: int, z: np.ndarray, meas_var: float, rate_var: float) -> Ka
 
 
 class GoalTracker:
-    """Constant-velocity Kalman filter of the pad position and heading.
+    """
+    Constant-velocity Kalman filter of the pad position and heading.
 
     Parameters
     ----------
@@ -180,6 +182,7 @@ class GoalTracker:
     Notes
     -----
     Times are float seconds on one clock (the pose stamps' and ``now``'s).
+
     """
 
     def __init__(self, params: Optional[TrackerParams] = None):
@@ -208,7 +211,8 @@ class GoalTracker:
         return self._stamp
 
     def is_valid(self, now: float) -> bool:
-        """Tell whether the estimate is valid at ``now`` (s).
+        """
+        Tell whether the estimate is valid at ``now`` (s).
 
         True while ``now - last accepted stamp <= timeout`` and the clock did not
         go back by more than ``max_stamp_lead``.
@@ -220,7 +224,8 @@ class GoalTracker:
 
     def update(self, stamp: float, position, yaw: float = 0.0,
                now: Optional[float] = None) -> Verdict:
-        """Feed one pad pose (stamp s, position (3,) m ENU, yaw rad); return the verdict.
+        """
+        Feed one pad pose (stamp s, position (3,) m ENU, yaw rad); return the verdict.
 
         ``now`` (s, same clock as the stamps) enables the stale/future checks and
         the timeout rule; without it the newest stamp seen stands for now.
@@ -270,7 +275,8 @@ class GoalTracker:
 
     def _candidate_pose(self, stamp: float, z: np.ndarray, yaw: float,
                         d2: Optional[float]) -> Verdict:
-        """Handle a pose the track cannot take (an outlier, ``d2`` its Mahalanobis^2, or no track).
+        """
+        Handle a pose the track cannot take (an outlier, ``d2`` its Mahalanobis^2, or no track).
 
         Feed it to the candidate if it agrees with it, else seed a new candidate
         there; promote the candidate to the track at ``reinit_count`` poses.
@@ -328,7 +334,8 @@ class GoalTracker:
     # -- output -------------------------------------------------------------------------
 
     def predict(self, now: float) -> Optional[GoalEstimate]:
-        """Return the estimate predicted to ``now`` (s), or None if there is no valid track.
+        """
+        Return the estimate predicted to ``now`` (s), or None if there is no valid track.
 
         The state is not changed. A ``now`` before the last accepted stamp (clock
         skew) gives the state at that stamp (no backward prediction).

@@ -1,4 +1,5 @@
-"""The prescribed landing trajectory of the paper (Section III-B, eq. 24-27).
+"""
+The prescribed landing trajectory of the paper (Section III-B, eq. 24-27).
 
 x and y move from the start to the goal on a minimum-jerk profile during
 ``[0, T_m]``; z holds until ``T_s`` and then descends on a minimum-jerk profile
@@ -17,7 +18,8 @@ __all__ = ['min_jerk', 'LandingTrajectory']
 
 
 def min_jerk(u):
-    """Minimum-jerk profile ``q(u) = 10u^3 - 15u^4 + 6u^5`` (eq. 27) and its derivatives.
+    """
+    Minimum-jerk profile ``q(u) = 10u^3 - 15u^4 + 6u^5`` (eq. 27) and its derivatives.
 
     Parameters
     ----------
@@ -29,6 +31,7 @@ def min_jerk(u):
     q, dq, ddq : np.ndarray
         The profile and its first and second derivatives with respect to ``u``
         (zero outside ``[0, 1]``).
+
     """
     u = np.asarray(u, dtype=float)
     inside = (u >= 0.0) & (u <= 1.0)
@@ -41,7 +44,8 @@ def min_jerk(u):
 
 @dataclass(frozen=True)
 class LandingTrajectory:
-    """The landing path of eq. 24-26 from ``start`` to ``goal`` (3-vectors, m).
+    """
+    The landing path of eq. 24-26 from ``start`` to ``goal`` (3-vectors, m).
 
     ``duration`` is T, ``t_m`` the time at which x and y arrive, ``t_s`` the time
     at which z starts to move (s). Raises ValueError unless ``T > T_m > T_s > 0``.
@@ -68,13 +72,14 @@ class LandingTrajectory:
 
     @classmethod
     def demonstration(cls, params: PlannerParams) -> 'LandingTrajectory':
-        """The paper's demonstration: ``demo_start`` to ``demo_goal`` in ``demo_duration``."""
+        """Return the demonstration: ``demo_start`` to ``demo_goal`` in ``demo_duration``."""
         T = params.demo_duration
         return cls(params.demo_start, params.demo_goal, T,
                    params.demo_tm_ratio * T, params.demo_ts_ratio * T)
 
     def evaluate(self, t):
-        """Position, velocity and acceleration at times ``t`` (s).
+        """
+        Position, velocity and acceleration at times ``t`` (s).
 
         Returns three arrays of shape ``t.shape + (3,)``.
         """

@@ -1,4 +1,5 @@
-"""The bridge core: one MAVLink link to ArduPilot Copter, driven by :meth:`Bridge.tick`.
+"""
+The bridge core: one MAVLink link to ArduPilot Copter, driven by :meth:`Bridge.tick`.
 
 No ROS here. The node calls :meth:`Bridge.tick` at ``tick_rate_hz`` and feeds
 setpoints, planner states and mocap poses in; the bridge calls back with
@@ -66,7 +67,8 @@ class ProcedureError(Exception):
 
 
 class Procedure:
-    """A multi-step operation (take-off, land, touchdown) run by the tick.
+    """
+    A multi-step operation (take-off, land, touchdown) run by the tick.
 
     ``wait(timeout)`` blocks the caller (another thread) until it is over;
     then ``ok`` and ``message`` tell the result.
@@ -122,7 +124,8 @@ class _Counters:
 
 
 class Bridge:
-    """The MAVLink side of ``mavlink_bridge_node``.
+    """
+    The MAVLink side of ``mavlink_bridge_node``.
 
     Parameters
     ----------
@@ -132,6 +135,7 @@ class Bridge:
     on_event : callable(level, text), optional      level 'info', 'warn' or 'error'
     connection : pymavlink mavfile, optional        opened from ``config`` if None
     clock : callable() -> float, optional           monotonic seconds (tests pass their own)
+
     """
 
     def __init__(self, config: BridgeConfig, on_odometry: Callable | None = None,
@@ -264,7 +268,8 @@ class Bridge:
 
     # ------------------------------------------------------------------ tick
     def tick(self, ros_now: float | None = None):
-        """Read the link, run timers, procedures and the watchdog.
+        """
+        Read the link, run timers, procedures and the watchdog.
 
         ``ros_now``: receiver time for odometry stamps, s (default ``time.time()``).
         """
@@ -475,7 +480,8 @@ class Bridge:
         self.hold(f'setpoint watchdog ({self.config.watchdog_action})')
 
     def hold(self, reason: str):
-        """Stop the vehicle where it is, by ``watchdog_action``.
+        """
+        Stop the vehicle where it is, by ``watchdog_action``.
 
         ``'hold'``: a GUIDED position target at the stopping point ``p + v |v| / (2 a)``
         (``a`` = ``max_accel``; ArduPilot's own brake target has this form), clipped

@@ -1,4 +1,5 @@
-"""Bridge parameters: the one source of names, defaults, ranges, units and meanings.
+"""
+Bridge parameters: the one source of names, defaults, ranges, units and meanings.
 
 ``config/bridge.yaml`` repeats the defaults for ROS users and the node builds its
 parameter descriptors from :data:`BRIDGE_PARAM_SPECS`. Kinds are those of

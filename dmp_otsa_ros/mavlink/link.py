@@ -1,4 +1,5 @@
-"""The link state machine (heartbeats in) and COMMAND_LONG / COMMAND_ACK handling.
+"""
+The link state machine (heartbeats in) and COMMAND_LONG / COMMAND_ACK handling.
 
 No I/O here: both classes are fed messages and the time (``now``, seconds of a
 monotonic clock) and say what to send through a callback, so they are tested
@@ -17,7 +18,8 @@ __all__ = ['LinkMonitor', 'CommandHandle', 'CommandManager']
 
 
 class LinkMonitor:
-    """Track the autopilot's heartbeats: who it is, whether it is heard, its mode and arming.
+    """
+    Track the autopilot's heartbeats: who it is, whether it is heard, its mode and arming.
 
     The target is the source ``(system, component)`` of the first autopilot
     heartbeat (a heartbeat whose type is a vehicle and whose autopilot is not
@@ -93,7 +95,8 @@ class LinkMonitor:
 
 @dataclass
 class CommandHandle:
-    """One COMMAND_LONG and its outcome.
+    """
+    One COMMAND_LONG and its outcome.
 
     ``state`` is ``'pending'``, ``'accepted'`` or ``'failed'``; ``message`` says
     why (the MAV_RESULT name, or that no COMMAND_ACK came).
@@ -136,7 +139,8 @@ def command_name(command: int) -> str:
 
 
 class CommandManager:
-    """Send COMMAND_LONG, await its COMMAND_ACK, retry on silence, report by name.
+    """
+    Send COMMAND_LONG, await its COMMAND_ACK, retry on silence, report by name.
 
     A command is resent (``confirmation`` counting the retries) when no ACK came
     within ``timeout`` s, up to ``retries`` times; MAV_RESULT_IN_PROGRESS extends

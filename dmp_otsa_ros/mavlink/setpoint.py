@@ -1,4 +1,5 @@
-"""SET_POSITION_TARGET_LOCAL_NED: the type_mask bit by bit, the builder, the limits.
+"""
+SET_POSITION_TARGET_LOCAL_NED: the type_mask bit by bit, the builder, the limits.
 
 The planner's setpoint (ENU ``map``, SI) becomes one SET_POSITION_TARGET_LOCAL_NED
 in ``MAV_FRAME_LOCAL_NED`` (ArduPilot: relative to the EKF origin) through
@@ -73,7 +74,8 @@ MASK_VEL_YAW = POSITION_IGNORE | ACCEL_IGNORE | YAW_RATE_IGNORE
 
 
 def check_type_mask(mask: int) -> int:
-    """Return ``mask`` if ArduPilot Copter's guided mode takes it; else raise ValueError.
+    """
+    Return ``mask`` if ArduPilot Copter's guided mode takes it; else raise ValueError.
 
     Each vector is used whole or ignored whole; acceleration is not a force;
     position with acceleration needs velocity; something must be commanded.
@@ -101,7 +103,8 @@ def check_type_mask(mask: int) -> int:
 
 @dataclass(frozen=True)
 class Setpoint:
-    """One planner setpoint, ENU ``map``.
+    """
+    One planner setpoint, ENU ``map``.
 
     position (m), velocity (m/s), acceleration (m/s^2): (3,) arrays; yaw: rad,
     counter-clockwise from east.
@@ -132,7 +135,8 @@ class Setpoint:
 
 @dataclass(frozen=True)
 class SetpointLimits:
-    """Limits on forwarded setpoints.
+    """
+    Limits on forwarded setpoints.
 
     max_speed_xy : float, m/s     horizontal speed (norm of vx, vy)
     max_speed_z : float, m/s      vertical speed (|vz|)
@@ -176,7 +180,8 @@ def _fmt(v) -> str:
 
 def apply_limits(sp: Setpoint, limits: SetpointLimits,
                  vehicle_position=None) -> tuple[Setpoint | None, list[str]]:
-    """Check ``sp`` against ``limits``; return ``(setpoint or None, violations)``.
+    """
+    Check ``sp`` against ``limits``; return ``(setpoint or None, violations)``.
 
     A non-finite setpoint, or one whose position lies more than
     ``limits.max_distance`` from ``vehicle_position`` (ENU, m), is always refused
@@ -226,7 +231,8 @@ def apply_limits(sp: Setpoint, limits: SetpointLimits,
 
 def position_target(sp: Setpoint, time_boot_ms: int, target_system: int,
                     target_component: int, type_mask: int = MASK_POS_VEL_ACC_YAW):
-    """Build the SET_POSITION_TARGET_LOCAL_NED of ``sp`` (ENU) in MAV_FRAME_LOCAL_NED.
+    """
+    Build the SET_POSITION_TARGET_LOCAL_NED of ``sp`` (ENU) in MAV_FRAME_LOCAL_NED.
 
     Fields a set bit of ``type_mask`` ignores are sent as 0. Raises ValueError
     for a non-finite setpoint or a type_mask ArduPilot would reject.

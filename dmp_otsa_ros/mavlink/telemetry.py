@@ -1,4 +1,5 @@
-"""Vehicle state in (LOCAL_POSITION_NED, ATTITUDE_QUATERNION), motion capture out, time.
+"""
+Vehicle state in (LOCAL_POSITION_NED, ATTITUDE_QUATERNION), motion capture out, time.
 
 Conversions go through :mod:`dmp_otsa_ros.core.frames`: NED -> ENU for position
 and velocity, FRD-in-NED -> FLU-in-ENU for the attitude, FRD -> FLU for body
@@ -43,7 +44,8 @@ QUAT_NORM_TOLERANCE = 0.05
 
 
 class BootTimeMapper:
-    """Map autopilot boot time (s) to receiver time (s) with a minimum filter.
+    """
+    Map autopilot boot time (s) to receiver time (s) with a minimum filter.
 
     Parameters
     ----------
@@ -51,6 +53,7 @@ class BootTimeMapper:
         How fast the offset estimate may rise without new minima (clock skew).
     reset_jump : float, s
         Re-anchor when a new offset candidate exceeds the estimate by more than this.
+
     """
 
     def __init__(self, drift_rate: float = 1.0e-3, reset_jump: float = 1.0):
@@ -115,7 +118,8 @@ def decode_attitude(msg) -> tuple[np.ndarray, np.ndarray]:
 
 @dataclass(frozen=True)
 class OdometrySample:
-    """One vehicle state for ``vehicle/odometry``.
+    """
+    One vehicle state for ``vehicle/odometry``.
 
     stamp : float, s (receiver / ROS time)
     position : (3,) ENU ``map``, m
@@ -152,7 +156,8 @@ def euler_from_quat_xyzw(q) -> tuple[float, float, float]:
 
 
 def vision_position_estimate(usec: int, position_enu, q_enu_flu, reset_counter: int = 0):
-    """VISION_POSITION_ESTIMATE of a motion-capture pose (ENU ``map``, FLU body).
+    """
+    VISION_POSITION_ESTIMATE of a motion-capture pose (ENU ``map``, FLU body).
 
     Position NED (m), attitude as roll/pitch/yaw of FRD in NED (rad); the
     covariance is sent as unknown (first element NaN, as the message defines).

@@ -1,4 +1,5 @@
-"""dynamics_node's parameters and the world they describe (ROS-free).
+"""
+dynamics_node's parameters and the world they describe (ROS-free).
 
 :data:`SPECS` is the one table of dynamics_node's parameter names, defaults,
 ranges and units (``config/dynamics.yaml`` repeats it; a test keeps the two
@@ -62,7 +63,7 @@ SPECS = (
 
 
 def resolve_scenario(name: str) -> str:
-    """A scenario path: ``name`` if it is a file, else ``<config/scenarios>/<name>.yaml``."""
+    """Return ``name`` if it is a file, else the path ``<config/scenarios>/<name>.yaml``."""
     if os.path.isfile(name):
         return name
     path = os.path.join(scenario_dir(), name if name.endswith('.yaml') else name + '.yaml')
@@ -73,7 +74,7 @@ def resolve_scenario(name: str) -> str:
 
 
 def scenario_of(v: dict):
-    """The :class:`~dmp_otsa_ros.sim.scenario.Scenario` of the parameter values ``v``."""
+    """Return the :class:`~dmp_otsa_ros.sim.scenario.Scenario` of the parameter values ``v``."""
     if v['scenario'].lower() != 'none':
         return load_scenario(resolve_scenario(v['scenario']))
     dist = []

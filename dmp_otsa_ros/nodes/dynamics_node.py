@@ -1,4 +1,5 @@
-"""dynamics_node: the simulated airframe and landing pad (a thin shell around sim.world).
+"""
+dynamics_node: the simulated airframe and landing pad (a thin shell around sim.world).
 
 It flies :class:`dmp_otsa_ros.sim.world.SimWorld` (quadrotor under an
 ArduPilot-like position controller, the pad, wind and pushes) from a scenario
@@ -173,7 +174,8 @@ class DynamicsNode(Node):
     # -- ticks ----------------------------------------------------------------------------
 
     def _owed(self) -> bool:
-        """Lockstep: the setpoint stream is live and the one for the current time is missing.
+        """
+        Lockstep: the setpoint stream is live and the one for the current time is missing.
 
         A stream is live from the first setpoint (or the LANDING state) until a
         wait for it times out; so a stream that stops costs one ``lockstep_timeout``.

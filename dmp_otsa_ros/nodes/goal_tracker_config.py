@@ -1,4 +1,5 @@
-"""goal_tracker_node's parameter table (ROS-free).
+"""
+goal_tracker_node's parameter table (ROS-free).
 
 :data:`SPECS` is every parameter goal_tracker_node declares: the filter's
 (:data:`dmp_otsa_ros.core.tracking.TRACKER_PARAM_SPECS`) and the node's own

@@ -1,4 +1,5 @@
-"""goal_tracker_node: constant-velocity Kalman filter over raw landing-pad poses.
+"""
+goal_tracker_node: constant-velocity Kalman filter over raw landing-pad poses.
 
 Subscribes ``goal/pose`` (geometry_msgs/PoseStamped in ``frame_id``, POSE_SUB_QOS:
 best-effort, depth 10) and publishes ``goal/odometry`` (nav_msgs/Odometry with

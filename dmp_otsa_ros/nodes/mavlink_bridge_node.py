@@ -1,4 +1,5 @@
-"""mavlink_bridge_node: pymavlink link to ArduPilot Copter (a thin shell around mavlink.bridge).
+"""
+mavlink_bridge_node: pymavlink link to ArduPilot Copter (a thin shell around mavlink.bridge).
 
 Every ``1 / tick_rate_hz`` s it reads the link and runs the bridge's timers
 (:class:`dmp_otsa_ros.mavlink.bridge.Bridge`: heartbeat, link state, streams,
@@ -49,7 +50,8 @@ SPECS = tuple(s for s in BRIDGE_PARAM_SPECS.values() if s is not KEY_SPEC)
 
 
 class _Finished:
-    """Awaitable for a service coroutine: yield to the executor until ``procedure`` is over.
+    """
+    Awaitable for a service coroutine: yield to the executor until ``procedure`` is over.
 
     Gives up after ``timeout`` s; rclpy resumes the coroutine at every executor wake-up.
     """

@@ -1,4 +1,5 @@
-"""planner_node: DMP-OTSA landing planner on ROS 2 (a thin shell around core.supervisor).
+"""
+planner_node: DMP-OTSA landing planner on ROS 2 (a thin shell around core.supervisor).
 
 Every ``1 / rate_hz`` s of the node clock it steps the core planner by the real
 elapsed time and publishes the setpoint. The states (IDLE, WAITING, LANDING,

@@ -1,4 +1,5 @@
-"""Every ROS message <-> numpy conversion of the package, in one place.
+"""
+Every ROS message <-> numpy conversion of the package, in one place.
 
 Conventions (REP-103/105, docs/interface.md): positions, velocities and
 accelerations are ENU in frame ``map``; quaternions are ``(x, y, z, w)``; time
@@ -153,7 +154,8 @@ def _twist_rotation(rot: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class OdometryData:
-    """A nav_msgs/Odometry on the numpy side (velocity in the world frame).
+    """
+    A nav_msgs/Odometry on the numpy side (velocity in the world frame).
 
     Attributes
     ----------
@@ -166,6 +168,7 @@ class OdometryData:
     pose_covariance : (6, 6), in ``frame_id`` (x, y, z, rot x, rot y, rot z)
     twist_covariance : (6, 6), linear rows/columns in ``frame_id``, angular ones in
         ``child_frame_id``
+
     """
 
     stamp: float
@@ -198,18 +201,29 @@ class OdometryData:
 def odometry_to_msg(stamp, position, orientation, velocity, angular_velocity=(0.0, 0.0, 0.0),
                     *, pose_covariance=None, twist_covariance=None,
                     frame_id: str = WORLD_FRAME, child_frame_id: str = BODY_FRAME) -> Odometry:
-    """Build a nav_msgs/Odometry; ``velocity`` is given in the world frame.
+    """
+    Build a nav_msgs/Odometry; ``velocity`` is given in the world frame.
 
     Parameters
     ----------
-    stamp : Time, rclpy Time or float s
-    position : (3,) m, ENU in ``frame_id``
-    orientation : (4,) xyzw, attitude of ``child_frame_id`` in ``frame_id``
-    velocity : (3,) m/s, world frame; written as ``R(q)^T velocity`` (child frame)
-    angular_velocity : (3,) rad/s, child frame
-    pose_covariance : (6, 6) or (36,), optional (zeros)
-    twist_covariance : (6, 6) or (36,), optional (zeros); linear block in the world
-        frame, rotated into the child frame like the twist
+    stamp : Time, rclpy Time or float
+        Header stamp (s when a float).
+    position : (3,) sequence
+        Position (m), ENU in ``frame_id``.
+    orientation : (4,) sequence
+        Quaternion xyzw, attitude of ``child_frame_id`` in ``frame_id``.
+    velocity : (3,) sequence
+        Velocity (m/s) in the world frame; written as ``R(q)^T velocity`` (child frame).
+    angular_velocity : (3,) sequence
+        Angular velocity (rad/s) in the child frame.
+    pose_covariance : (6, 6) or (36,) array, optional
+        Pose covariance (zeros when not given).
+    twist_covariance : (6, 6) or (36,) array, optional
+        Twist covariance (zeros when not given); linear block in the world frame,
+        rotated into the child frame like the twist.
+    frame_id, child_frame_id : str
+        Header and child frames.
+
     """
     p = finite_vector('odometry position', position)
     q = _unit_quaternion('odometry orientation', orientation)
@@ -235,7 +249,8 @@ def odometry_to_msg(stamp, position, orientation, velocity, angular_velocity=(0.
 
 def odometry_from_msg(msg: Odometry, *, frame_id: Optional[str] = WORLD_FRAME,
                       child_frame_id: Optional[str] = None) -> OdometryData:
-    """Read a nav_msgs/Odometry; the twist is rotated into the world frame.
+    """
+    Read a nav_msgs/Odometry; the twist is rotated into the world frame.
 
     ``frame_id`` / ``child_frame_id`` are the expected frames (None: any).
     Raises ValueError for a wrong frame, non-finite numbers or a non-unit quaternion.
@@ -263,7 +278,8 @@ def odometry_from_msg(msg: Odometry, *, frame_id: Optional[str] = WORLD_FRAME,
 
 @dataclass(frozen=True)
 class PoseData:
-    """A geometry_msgs/PoseStamped on the numpy side.
+    """
+    A geometry_msgs/PoseStamped on the numpy side.
 
     ``position`` (3,) m in ``frame_id``; ``orientation`` (4,) unit quaternion xyzw.
     """
@@ -341,7 +357,8 @@ def _empty_setpoint() -> MultiDOFJointTrajectory:
 def setpoint_to_msg(stamp, position, velocity, acceleration, yaw: float, *,
                     frame_id: str = WORLD_FRAME,
                     out: Optional[MultiDOFJointTrajectory] = None) -> MultiDOFJointTrajectory:
-    """Build the one-point MultiDOFJointTrajectory of ``planner/setpoint``.
+    """
+    Build the one-point MultiDOFJointTrajectory of ``planner/setpoint``.
 
     ``transforms[0].translation`` = position (m), ``transforms[0].rotation`` = the
     yaw quaternion, ``velocities[0].linear`` = velocity (m/s),
@@ -372,7 +389,8 @@ def setpoint_to_msg(stamp, position, velocity, acceleration, yaw: float, *,
 
 def setpoint_from_msg(msg: MultiDOFJointTrajectory, *,
                       frame_id: Optional[str] = WORLD_FRAME) -> Setpoint:
-    """Read a ``planner/setpoint``; ValueError names what is malformed.
+    """
+    Read a ``planner/setpoint``; ValueError names what is malformed.
 
     Requires exactly one point with exactly one transform, velocity and
     acceleration, finite numbers, a unit pure-yaw rotation and the frame ``map``.

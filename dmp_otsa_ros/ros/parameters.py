@@ -1,4 +1,5 @@
-"""ROS parameters from spec tables: descriptors, declaration, validated reading, guards.
+"""
+ROS parameters from spec tables: descriptors, declaration, validated reading, guards.
 
 A node describes its parameters once, as a table of
 :class:`dmp_otsa_ros.core.params.ParamSpec` (the planner's is
@@ -95,7 +96,8 @@ def _default(spec: ParamSpec) -> Any:
 
 
 def declare_from_specs(node, specs: Iterable[ParamSpec]) -> None:
-    """Declare every spec on ``node`` (one at a time, so an error names its parameter).
+    """
+    Declare every spec on ``node`` (one at a time, so an error names its parameter).
 
     Raises ValueError naming the parameter, the value and the allowed range when
     an override is out of range or of the wrong type.
@@ -121,7 +123,8 @@ def read_from_specs(node, specs: Iterable[ParamSpec]) -> Dict[str, Any]:
 
 
 class NodeParameters:
-    """Declare a spec table on a node, hold the validated object, guard changes.
+    """
+    Declare a spec table on a node, hold the validated object, guard changes.
 
     Parameters
     ----------
@@ -132,6 +135,7 @@ class NodeParameters:
         belong here and raise ValueError); default: the dict itself.
     on_change : callable(object, set of names), optional
         Called after rclpy stored an accepted runtime change.
+
     """
 
     def __init__(self, node, specs: Iterable[ParamSpec],

@@ -1,4 +1,5 @@
-"""QoS profiles of every topic of the graph, defined once.
+"""
+QoS profiles of every topic of the graph, defined once.
 
 Reliability and durability decide whether a publisher and a subscription
 connect at all (queue depth does not):

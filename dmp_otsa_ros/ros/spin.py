@@ -13,7 +13,8 @@ __all__ = ['run_node']
 
 def run_node(factory: Callable[[], Node], name: str, args=None,
              refusals: Tuple[Type[BaseException], ...] = (ValueError,)) -> int:
-    """Run the node ``factory()`` builds until shutdown; return the exit status.
+    """
+    Run the node ``factory()`` builds until shutdown; return the exit status.
 
     The node is built before the ``try`` (docs/design.md): if building it raises one of
     ``refusals`` (a parameter out of range, a bad scenario, a link that cannot

@@ -1,4 +1,5 @@
-"""The bridge's vehicle-status topics: names, types, QoS and message builders.
+"""
+The bridge's vehicle-status topics: names, types, QoS and message builders.
 
 =========================  ===============  ==================================================
 topic                      type             meaning (published on change and at 1 Hz)

@@ -1,4 +1,5 @@
-"""A model of ArduPilot Copter's position controller (AC_PosControl) with default gains.
+"""
+A model of ArduPilot Copter's position controller (AC_PosControl) with default gains.
 
 The paper flew ArduPilot (Section III-C, IV-A, V-A), fed position, velocity and
 acceleration setpoints over MAVROS. This module stands in for that low-level
@@ -105,7 +106,8 @@ GAIN_SOURCES = {
 
 
 def sqrt_controller(error: float, p: float, accel_limit: float, dt: float) -> float:
-    """Square-root controller of ArduPilot: P near zero, constant deceleration far out.
+    """
+    Square-root controller of ArduPilot: P near zero, constant deceleration far out.
 
     Returns the correction (velocity for a position error): ``p * error`` while
     ``|error| <= accel_limit / p^2``, else ``sqrt(2 accel_limit (|error| - d/2))``
@@ -137,7 +139,8 @@ def _alpha(dt: float, hz: float) -> float:
 
 
 class PositionController:
-    """Position -> velocity -> acceleration cascade of ArduPilot Copter (see module doc).
+    """
+    Position -> velocity -> acceleration cascade of ArduPilot Copter (see module doc).
 
     Parameters
     ----------
@@ -149,6 +152,7 @@ class PositionController:
     Call :meth:`set_target` whenever a setpoint arrives and :meth:`update` every
     control step; :meth:`update` returns ``(lean_x, lean_y, throttle)`` for
     :meth:`Quadrotor.step <dmp_otsa_ros.sim.quadrotor.Quadrotor.step>`.
+
     """
 
     def __init__(self, gains: ArduCopterGains | None = None,
@@ -193,7 +197,8 @@ class PositionController:
 
     def update(self, dt: float, position, velocity, accel_z: float,
                cos_tilt: float = 1.0) -> tuple[float, float, float]:
-        """One control step.
+        """
+        One control step.
 
         Parameters
         ----------
@@ -209,6 +214,7 @@ class PositionController:
         Returns
         -------
         (lean_x, lean_y, throttle) : tuple of float
+
         """
         gn = self.gains
         px, py, pz = position[0], position[1], position[2]

@@ -1,4 +1,5 @@
-"""External disturbances: force impulses and the paper's wind model (numpy only).
+"""
+External disturbances: force impulses and the paper's wind model (numpy only).
 
 Impulses are timed from the start of the landing maneuver (``t_rel``) and act
 only during it, as the paper's pushes do. A wind blows either from the maneuver
@@ -33,7 +34,8 @@ __all__ = ['ImpulseForce', 'Wind', 'DisturbanceModel']
 
 
 class ImpulseForce:
-    """A constant force ``force`` (N, ENU) lasting ``duration`` (s).
+    """
+    A constant force ``force`` (N, ENU) lasting ``duration`` (s).
 
     Exactly one of ``start_phase`` (the first planner phase ``s <= start_phase``
     starts it) and ``start_time`` (s after the maneuver start) is given.
@@ -79,7 +81,8 @@ class ImpulseForce:
 
 
 class Wind:
-    """The wind of Appendix A (eq. 28-30), parameters of Table I (right).
+    """
+    The wind of Appendix A (eq. 28-30), parameters of Table I (right).
 
     Parameters
     ----------
@@ -101,6 +104,7 @@ class Wind:
         Whether the wind starts with the maneuver or blows from the simulation start.
     time_offset : float
         Added to the clock's time in eq. 28-29 (s): the oscillation's phase.
+
     """
 
     kind = 'wind'
@@ -179,7 +183,8 @@ class DisturbanceModel:
 
     def force(self, t_rel: float | None, velocity,
               t_sim: float | None = None) -> tuple[float, float, float]:
-        """Return the summed force in N (ENU) on a vehicle moving at ``velocity`` (m/s).
+        """
+        Return the summed force in N (ENU) on a vehicle moving at ``velocity`` (m/s).
 
         ``t_rel`` is the time since the maneuver start (None before it), ``t_sim``
         the simulation time (for winds on the simulation clock; default ``t_rel``).

@@ -1,4 +1,5 @@
-"""The landing pad (60 x 90 cm, moving or not) and a noisy pad-pose sensor (numpy only).
+"""
+The landing pad (60 x 90 cm, moving or not) and a noisy pad-pose sensor (numpy only).
 
 The paper's real pad (Section V-B) is an acrylic plate of 60 x 90 cm dragged by a
 TurtleBot3 at up to 0.2 m/s, steered by joystick; in simulation (Section IV-C) the
@@ -34,7 +35,8 @@ PAD_WIDTH = 0.6    # m
 
 
 class PadPath:
-    """Piecewise constant-velocity path of the pad centre.
+    """
+    Piecewise constant-velocity path of the pad centre.
 
     Parameters
     ----------
@@ -45,6 +47,7 @@ class PadPath:
         allowed for the last one). Empty: a stationary pad.
     after : {'stop', 'continue'}
         What the pad does after the last segment.
+
     """
 
     def __init__(self, start, segments=(), after: str = 'stop'):
@@ -111,7 +114,8 @@ class PadPath:
 
 
 class LandingPad:
-    """A rectangular landing pad moving along a :class:`PadPath`.
+    """
+    A rectangular landing pad moving along a :class:`PadPath`.
 
     Parameters
     ----------
@@ -120,6 +124,7 @@ class LandingPad:
         Size (m) along the pad's own x and y axes (default 0.9 x 0.6 m).
     yaw : float
         Heading of the pad's x axis (rad, ENU), fixed.
+
     """
 
     def __init__(self, path: PadPath, length: float = PAD_LENGTH, width: float = PAD_WIDTH,
@@ -192,7 +197,8 @@ class MeasurementNoise:
 
 
 class PadPoseSensor:
-    """Seeded noisy, lossy measurements of a :class:`LandingPad`'s pose.
+    """
+    Seeded noisy, lossy measurements of a :class:`LandingPad`'s pose.
 
     Call :meth:`measure` once per sample time (every ``1 / rate_hz`` s); it returns a
     :class:`PadMeasurement`, or None while the measurement is lost.

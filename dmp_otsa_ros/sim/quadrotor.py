@@ -1,4 +1,5 @@
-"""Translational quadrotor dynamics with ground and landing-pad contact (numpy only).
+"""
+Translational quadrotor dynamics with ground and landing-pad contact (numpy only).
 
 The airframe is a point mass (the paper's m = 1.5 kg, Table I right) pushed by a
 collective thrust along its body z axis, gravity and an external force:
@@ -100,7 +101,8 @@ def _check_step_args(dt, lean, throttle, force):
 
 
 class Quadrotor:
-    """State and one-step integration of the translational dynamics.
+    """
+    State and one-step integration of the translational dynamics.
 
     Parameters
     ----------
@@ -116,6 +118,7 @@ class Quadrotor:
 
     The state is kept in plain floats for speed; :attr:`position`,
     :attr:`velocity` and :attr:`acceleration` return fresh numpy arrays.
+
     """
 
     def __init__(self, params: QuadrotorParams | None = None, position=(0.0, 0.0, 0.0),
@@ -190,10 +193,13 @@ class Quadrotor:
 
     def step(self, dt: float, lean_cmd, throttle: float, external_force=(0.0, 0.0, 0.0),
              yaw_cmd: float | None = None) -> None:
-        """Advance by ``dt`` (s) under a lean vector and throttle command.
+        """
+        Advance by ``dt`` (s) under a lean vector and throttle command.
 
         Parameters
         ----------
+        dt : float
+            Step length (s); the dynamics are integrated exactly over it.
         lean_cmd : (2,) sequence
             Commanded lean vector q (tan of the tilt along x, y); clipped to
             ``tan(angle_max)``.
@@ -203,6 +209,7 @@ class Quadrotor:
             Disturbance force (N, ENU) over the step.
         yaw_cmd : float, optional
             Heading the vehicle turns to with ``tau_attitude`` (rad).
+
         """
         qx_c, qy_c = float(lean_cmd[0]), float(lean_cmd[1])
         throttle = float(throttle)
@@ -290,7 +297,8 @@ class Quadrotor:
 
 
 def lean_to_quaternion_xyzw(qx: float, qy: float, yaw: float) -> np.ndarray:
-    """Quaternion (x, y, z, w) whose body z is along (qx, qy, 1) and heading is ``yaw``.
+    """
+    Quaternion (x, y, z, w) whose body z is along (qx, qy, 1) and heading is ``yaw``.
 
     The body x axis is the heading direction (cos yaw, sin yaw, 0) made orthogonal
     to the thrust axis; FLU body, ENU world.

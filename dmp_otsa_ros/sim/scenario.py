@@ -1,4 +1,5 @@
-"""Scenario files (YAML under ``config/scenarios/``): loading and validation.
+"""
+Scenario files (YAML under ``config/scenarios/``): loading and validation.
 
 A scenario says where the vehicle hovers, how the pad moves, when the landing
 starts, what disturbs it, how noisy the pad measurement is and how many seeded
@@ -160,7 +161,8 @@ class Trigger:
     timeout: float = 60.0            # s, longest wait
 
     def fired(self, t: float, pad_position, vehicle_position, pad_velocity=None) -> bool:
-        """Tell whether the start condition holds at sim time ``t``.
+        """
+        Tell whether the start condition holds at sim time ``t``.
 
         ``pad_reaches`` holds when the pad is within ``tolerance`` of ``position``
         and no longer approaching it (it is there, or has just passed it).
@@ -217,7 +219,8 @@ class Scenario:
 
     def make_disturbances(self, seed: int | None = None, mass: float = 1.5,
                           gravity: float = 9.80665) -> DisturbanceModel:
-        """Build the disturbances of one run; random choices are drawn from ``seed``.
+        """
+        Build the disturbances of one run; random choices are drawn from ``seed``.
 
         The same seed gives the same draws, so OTSA and NOA runs with one seed
         meet the same wind and pushes.

@@ -1,4 +1,5 @@
-"""The simulated world stepped from outside: airframe, controller, pad, disturbances.
+"""
+The simulated world stepped from outside: airframe, controller, pad, disturbances.
 
 :class:`SimWorld` does no I/O and keeps its own clock, so the ROS-free runner
 (:mod:`.runner`) and ``dynamics_node`` drive it the same way::
@@ -32,7 +33,8 @@ LAND_SPEED = 0.5
 
 
 class SimWorld:
-    """One vehicle under an ArduPilot-like position controller, a pad and disturbances.
+    """
+    One vehicle under an ArduPilot-like position controller, a pad and disturbances.
 
     Parameters
     ----------
@@ -45,6 +47,7 @@ class SimWorld:
     disturbances : DisturbanceModel, optional
     vehicle : QuadrotorParams, optional
     gains : ArduCopterGains, optional
+
     """
 
     def __init__(self, start=(0.0, 0.0, 2.0), yaw: float = 0.0, pad: LandingPad | None = None,
@@ -92,7 +95,8 @@ class SimWorld:
         self.disturbances.update(self.time - self.maneuver_start_time, self.phase)
 
     def land(self, position, yaw: float) -> None:
-        """Switch to a descent as ArduPilot's LAND mode flies it, from ``position``.
+        """
+        Switch to a descent as ArduPilot's LAND mode flies it, from ``position``.
 
         From then on :meth:`land_tick` gives the controller the setpoint: the place
         of ``position`` relative to the (possibly moving) pad, descending at

@@ -1,4 +1,5 @@
-"""Generate the parameter tables of ``docs/nodes.md`` from the ``ParamSpec`` tables.
+"""
+Generate the parameter tables of ``docs/nodes.md`` from the ``ParamSpec`` tables.
 
 Each node's table sits between two markers in ``docs/nodes.md``::
 
@@ -118,7 +119,7 @@ def blocks(text: str) -> list:
 def main(argv=None) -> int:
     """Rewrite (or with ``--check`` verify) the generated tables; return the exit status."""
     ap = argparse.ArgumentParser(prog='python -m dmp_otsa_ros.tools.gen_docs',
-                                 description=__doc__.split('\n\n')[0])
+                                 description=__doc__.strip().split('\n\n')[0])
     ap.add_argument('--check', action='store_true',
                     help='do not write; exit 1 if the file is out of date')
     ap.add_argument('--file', type=Path, default=DEFAULT_DOC, help='default: docs/nodes.md')

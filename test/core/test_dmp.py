@@ -113,7 +113,7 @@ def test_unknown_system_is_refused():
 
 
 def _coupled_rollout(forcing, y0, g, tau, dt, n, measured, k_t=0.0, k_c=0.0, alpha_e=0.98):
-    """The disturbance-coupled DMP of eq. 6-11 (low-pass error as in eq. 23, per axis)."""
+    """Roll out the disturbance-coupled DMP of eq. 6-11 (low-pass error as in eq. 23, per axis)."""
     y, z, s, e = np.array(y0, float), np.zeros(3), 1.0, np.zeros(3)
     ys, ss = [], []
     for k in range(n):

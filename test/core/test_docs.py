@@ -1,4 +1,5 @@
-"""docs/nodes.md: the generated parameter tables match the ParamSpec tables in the code.
+"""
+docs/nodes.md: the generated parameter tables match the ParamSpec tables in the code.
 
 Runs without ROS (the spec tables are ROS-free). The bridge's table needs
 pymavlink, which the ROS-free CI stage does not install: that one block is

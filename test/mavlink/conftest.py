@@ -1,4 +1,5 @@
-"""Fixtures for the MAVLink tests: a fake ArduCopter peer and bridges talking to it.
+"""
+Fixtures for the MAVLink tests: a fake ArduCopter peer and bridges talking to it.
 
 Every peer binds its own UDP port on 127.0.0.1 (port 0, read back), so tests
 never collide; bridges connect with ``udpout:127.0.0.1:<that port>``.
@@ -33,7 +34,8 @@ class Recorder:
 
     def run_until(self, predicate, timeout: float = 5.0, period: float = 0.01,
                   each=None) -> bool:
-        """Tick at 1/period Hz until ``predicate()`` holds (True) or ``timeout`` s pass.
+        """
+        Tick at 1/period Hz until ``predicate()`` holds (True) or ``timeout`` s pass.
 
         ``each()``, if given, is called before every tick (e.g. to stream setpoints).
         """

@@ -1,4 +1,5 @@
-"""A MAVLink peer that behaves as ArduPilot Copter does for everything the bridge uses.
+"""
+A MAVLink peer that behaves as ArduPilot Copter does for everything the bridge uses.
 
 Over a real UDP socket on 127.0.0.1 (bound to port 0; read ``peer.port``), in
 its own thread, with a simulated vehicle:
@@ -70,7 +71,8 @@ ZERO = (0.0, 0.0, 0.0)
 
 
 def _radio_status_only(_mav, msg_id: int) -> bool:
-    """Accept what ArduPilot accepts unsigned on a signed link (other than USB).
+    """
+    Accept what ArduPilot accepts unsigned on a signed link (other than USB).
 
     RADIO_STATUS and RADIO, from telemetry radios that cannot sign.
     """
@@ -136,7 +138,8 @@ class SimVehicle:
 
 
 class FakeArduCopter:
-    """ArduPilot Copter as seen over MAVLink (see the module docstring).
+    """
+    ArduPilot Copter as seen over MAVLink (see the module docstring).
 
     ``position`` (m) and ``yaw`` (rad) of the start are ENU; the vehicle starts
     disarmed on the ground in STABILIZE.

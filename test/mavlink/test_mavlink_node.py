@@ -1,4 +1,5 @@
-"""mavlink_bridge_node on the real middleware, flying the fake ArduCopter over UDP.
+"""
+mavlink_bridge_node on the real middleware, flying the fake ArduCopter over UDP.
 
 The whole loop: planner_node -> planner/setpoint -> bridge -> SET_POSITION_TARGET_LOCAL_NED
 -> simulated vehicle -> LOCAL_POSITION_NED / ATTITUDE_QUATERNION -> bridge ->
@@ -79,7 +80,7 @@ def bridge_node(graph, peer, **params):
 
 
 def test_whole_landing_ends_on_the_pad(graph, peer):
-    """takeoff service -> planner/start -> DMP-OTSA landing -> on_done LAND -> disarmed."""
+    """Fly the takeoff service -> planner/start -> DMP-OTSA landing -> on_done LAND -> disarmed."""
     # setpoint_timeout loosened from 0.3 s like the planner's timeouts (a shared CPU)
     bridge = bridge_node(graph, peer, takeoff_height=1.5, setpoint_timeout=1.0)
     planner = graph.add(PlannerNode(context=graph.context, parameter_overrides=PLANNER))

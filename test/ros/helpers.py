@@ -1,4 +1,5 @@
-"""Helpers for topic-level tests: a graph per test, spin-until, recorders, stand-ins.
+"""
+Helpers for topic-level tests: a graph per test, spin-until, recorders, stand-ins.
 
 Every test gets its own ``rclpy.Context`` (``Graph``), builds its nodes with
 ``context=graph.context`` and spins them in one executor until a predicate holds
@@ -27,7 +28,8 @@ NS_ARGS = ['--ros-args', '-r', '__ns:=/uav1']
 
 
 def assert_no_jump(setpoints, max_gap: float = 0.05) -> None:
-    """Each position step is what the velocity setpoints integrate to (trapezoid).
+    """
+    Each position step is what the velocity setpoints integrate to (trapezoid).
 
     Checked on every pair of setpoints at most ``max_gap`` apart, with a tolerance
     of 5 mm + 3 m/s^2 * dt^2 (the trapezoid's error on a maneuver of a few m/s^2);
@@ -74,7 +76,8 @@ class Recorder(Node):
 
 
 class World(Node):
-    """Stand-in for the airframe and the pad, at ``rate_hz`` on a timer.
+    """
+    Stand-in for the airframe and the pad, at ``rate_hz`` on a timer.
 
     The vehicle tracks the setpoints perfectly (its position is the last setpoint
     position). The pad is ``pad_position + pad_velocity * (t - t0)``. Publishes

@@ -1,4 +1,5 @@
-"""The launch files, read as source (launch/launch_ros are not installable here).
+"""
+The launch files, read as source (launch/launch_ros are not installable here).
 
 Each ``Node(...)`` of each launch file must name a console script of setup.py, be
 named like its executable (the key of its parameter file), read parameter files

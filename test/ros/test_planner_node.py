@@ -26,7 +26,7 @@ def _planner(graph, *extra, cli_args=None):
 
 
 def _landing(graph, *extra, cli_args=None, **world):
-    """planner + world stand-in + recorder, the maneuver started; returns the three."""
+    """Start planner + world stand-in + recorder and the maneuver; return the three."""
     planner = _planner(graph, *extra, cli_args=cli_args)
     w = graph.add(World(context=graph.context, cli_args=cli_args, **world))
     rec = graph.add(Recorder(context=graph.context, cli_args=cli_args))

@@ -1,4 +1,5 @@
-"""The whole graph over real DDS: planner_node + goal_tracker_node + dynamics_node.
+"""
+The whole graph over real DDS: planner_node + goal_tracker_node + dynamics_node.
 
 The airframe is the simulated quadrotor (dynamics_node) on simulated time in
 lock-step with the planner, so these runs are repeatable. ``lockstep_timeout`` is

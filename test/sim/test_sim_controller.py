@@ -1,4 +1,5 @@
-"""The ArduPilot-like position controller: gains, limits, and step responses.
+"""
+The ArduPilot-like position controller: gains, limits, and step responses.
 
 The step responses are checked against a linear model written here from the
 gains alone (ArduPilot's loop structure, filters as first-order lags at their
@@ -36,7 +37,7 @@ def _expm(a: np.ndarray) -> np.ndarray:
 
 
 def _step_response(a: np.ndarray, b: np.ndarray):
-    """Unit step response of the first state of x' = A x + b (ZOH, step DT)."""
+    """Return the unit step response of the first state of x' = A x + b (ZOH, step DT)."""
     ad = _expm(a * DT)
     bd = np.linalg.solve(a, (ad - np.eye(len(a))) @ b)
     x = np.zeros(len(a))

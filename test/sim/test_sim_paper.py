@@ -1,4 +1,5 @@
-"""Test-sized runs of the paper's experiments through the closed loop, and the CLI.
+"""
+Test-sized runs of the paper's experiments through the closed loop, and the CLI.
 
 The orderings asserted are the ones the paper (and the issue) expect and that
 hold on this simulator: in IV-B OTSA's end-of-maneuver error is at most 5 cm and
