@@ -1,16 +1,17 @@
 """The landing planner: reproduction, generalisation, OTSA vs NOA, safety."""
 
+import itertools
 import math
 import sys
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 from numpy.testing import assert_allclose
 
 from dmp_otsa_ros.core.params import PlannerParams
 from dmp_otsa_ros.core.planner import LandingPlanner, Outcome
-from dmp_otsa_ros.core.scaling import TemporalScaling, low_pass_error
+from dmp_otsa_ros.core.scaling import TemporalScaling
 from dmp_otsa_ros.core.trajectory import LandingTrajectory
 
 DT = 0.01
@@ -60,15 +61,47 @@ def test_generalises_to_the_paper_start_and_goal(otsa):
     assert hist[-1].time == pytest.approx(9.66, abs=0.02)
 
 
+IRREGULAR_TICKS = (0.01, 0.03, 0.02, 0.04)   # late ticks of 2-4 nominal periods mixed in
+
+
+def fly_ticks(planner, start, goal, offset=lambda t: ZERO, ticks=IRREGULAR_TICKS):
+    """Like :func:`fly`, with tick lengths cycling through ``ticks``; return history, dts."""
+    planner.start(start, goal)
+    hist, dts = [], []
+    for dt in itertools.cycle(ticks):
+        if not planner.running:
+            break
+        hist.append(planner.step(dt, planner.reference + offset(planner.time), goal, ZERO))
+        dts.append(dt)
+    return hist, np.array(dts)
+
+
 def test_acceleration_is_the_derivative_of_the_velocity_output(otsa):
-    hist = fly(otsa, START, GOAL, offset=lambda t: np.array([0.3, 0, 0]) if 2 < t < 4 else ZERO)
-    v = np.array([h.velocity for h in hist])
-    a = np.array([h.acceleration for h in hist])
-    p = np.array([h.position for h in hist])
-    taus = np.array([h.tau for h in hist])
-    assert np.ptp(taus) > 1.0                      # tau really changed in this run
-    assert_allclose(a[1:], np.diff(v, axis=0) / DT, atol=1e-9)
-    assert_allclose(p[1:] - p[:-1], v[1:] * DT, atol=1e-12)
+    # Against an independent truth: at the demonstration's own start and goal the
+    # setpoints must be the min-jerk path's derivatives (eq. 24-27), whatever the
+    # tick lengths. The acceleration is the velocity's change over the tick, so it
+    # is compared at the middle of each tick.
+    hist, dts = fly_ticks(otsa, [0, 0, 0], np.array([1.0, 1.0, 1.0]))
+    t = np.array([h.time for h in hist])
+    demo = LandingTrajectory.demonstration(otsa.params)
+    _, v_true, _ = demo.evaluate(t)
+    _, _, a_true = demo.evaluate(t - dts / 2)
+    assert np.abs(a_true).max() > 0.9                     # a path that really accelerates
+    assert np.abs(np.array([h.velocity for h in hist]) - v_true).max() < 0.01
+    assert np.abs(np.array([h.acceleration for h in hist]) - a_true).max() < 0.1
+
+    # With tau changing (a smooth 0.3 m tracking error for 2 s), the three setpoints
+    # must still agree as derivatives of each other (trapezoid rule over each tick).
+    def offset(t):
+        return np.array([0.3 * math.sin(math.pi * (t - 2.0) / 2.0) ** 2, 0, 0]) \
+            if 2.0 < t < 4.0 else ZERO
+    hist, dts = fly_ticks(otsa, START, GOAL, offset)
+    p, v, a = (np.array([getattr(h, k) for h in hist])
+               for k in ('position', 'velocity', 'acceleration'))
+    assert np.ptp([h.tau for h in hist]) > 5.0           # tau really changed in this run
+    dt = dts[1:, None]
+    assert np.abs((p[1:] - p[:-1]) / dt - (v[1:] + v[:-1]) / 2).max() < 0.01
+    assert np.abs((v[1:] - v[:-1]) / dt - (a[1:] + a[:-1]) / 2).max() < 0.1
 
 
 def test_otsa_equals_noa_without_tracking_error(otsa, noa):
@@ -97,15 +130,22 @@ def test_error_slows_the_phase_and_tau_recovers(otsa, noa):
 
 
 def test_error_filter_low_pass_form_settles_at_the_error():
-    e = 0.0
-    for _ in range(2000):
-        e = low_pass_error(e, 0.5, 0.98)
-    assert e == pytest.approx(0.5, rel=1e-9)
-    # the printed minus sign would settle near (1 - a) / (1 + a) |error| instead
-    e = 0.0
-    for _ in range(2000):
-        e = (1 - 0.98) * 0.5 - 0.98 * e
-    assert abs(e) < 0.006
+    # Eq. 23 as the low-pass filter the text describes, seen through the scaling law
+    # OTSA runs: a constant 0.2 m tracking error at the paper's start distance. The
+    # printed minus sign would instead give a sequence alternating in sign that
+    # settles near 0.01 x the error, so OTSA would behave as NOA.
+    scaling = TemporalScaling(4.83, math.sqrt(3), 10.0, 150.0, 0.98, 1.732, 8.0, 100.0)
+    distance = float(np.linalg.norm(GOAL - START))
+    assert scaling.reset(distance) == pytest.approx(9.66, abs=1e-3)   # the paper's tau
+    errors, taus = [], []
+    for _ in range(1000):                                # 10 s of 10 ms ticks
+        taus.append(scaling.update(0.01, distance, 0.0, 0.2))
+        errors.append(scaling.error)
+    assert all(0.0 <= a <= b <= 0.2 for a, b in zip(errors, errors[1:]))  # rises, never rings
+    # first order with time constant 1 / ((1 - alpha_e) rate_hz) = 0.5 s: 63 % at 0.5 s
+    assert errors[49] == pytest.approx(0.2 * (1 - math.exp(-1)), rel=0.02)
+    assert errors[-1] == pytest.approx(0.2, rel=1e-6)
+    assert taus[-1] == pytest.approx(9.66 + 150.0 * 0.2 ** 2, abs=1e-3)  # eq. 22: + k_c e^2
 
 
 def test_error_filter_does_not_depend_on_tick_length():
@@ -244,14 +284,30 @@ vec = st.tuples(coords, coords, st.floats(0.0, 3.0)).map(np.array)
                                            st.floats(-1, 1)).map(np.array),
        mode=st.sampled_from(['otsa', 'noa']))
 def test_property_lands_finitely_for_any_start_goal_and_error(start, goal, push, mode):
+    # Errors up to 1.7 m: OTSA may end at its ceiling, NOA (no error term) never does.
     p = LandingPlanner(PlannerParams(mode=mode))
     hist = fly(p, start, goal, offset=lambda t: push if 1.0 < t < 2.0 else ZERO)
     last = hist[-1]
-    assert last.outcome in (Outcome.DONE, Outcome.CEILING)
+    assert last.outcome is Outcome.DONE or (mode == 'otsa' and last.outcome is Outcome.CEILING)
     arr = np.array([np.r_[h.position, h.velocity, h.acceleration, h.tau, h.s] for h in hist])
     assert np.all(np.isfinite(arr))
     assert np.all(arr[:, 9] >= TAU_MIN - 1e-9)                # tau never below tau_d
-    if last.outcome is Outcome.DONE:
-        assert np.linalg.norm(last.position - goal) < 0.02 + 0.01 * np.linalg.norm(goal - start)
-    if mode == 'noa':
-        assert last.outcome is Outcome.DONE
+
+
+moderate = st.floats(-0.25, 0.25)
+
+
+@settings(max_examples=25, deadline=None)
+@example(start=np.array([-5.0, -5.0, 3.0]), goal=np.array([5.0, 5.0, 0.0]),
+         push=np.array([0.25, 0.25, 0.25]), mode='otsa')    # the slowest case: tau ~ 43 s
+@given(start=vec, goal=vec, push=st.tuples(moderate, moderate, moderate).map(np.array),
+       mode=st.sampled_from(['otsa', 'noa']))
+def test_property_lands_on_the_goal_after_a_moderate_error(start, goal, push, mode):
+    # A 1 s error of at most 0.43 m filters to e_t < 0.38 m, so k_c e_t^2 < 22 s: tau
+    # stays below 45 s, under tau_max = 60 s, and every maneuver must end DONE on the
+    # goal (the ceiling itself: test_ceiling_ends_a_maneuver_whose_error_never_falls).
+    p = LandingPlanner(PlannerParams(mode=mode))
+    hist = fly(p, start, goal, offset=lambda t: push if 1.0 < t < 2.0 else ZERO)
+    assert hist[-1].outcome is Outcome.DONE
+    assert max(h.tau for h in hist) < 45.0
+    assert np.linalg.norm(hist[-1].position - goal) < 0.02 + 0.01 * np.linalg.norm(goal - start)

@@ -91,6 +91,31 @@ def test_launch_file_nodes_match_setup_py_and_config(launch_file):
         assert set(node['overrides']) <= declared, f'{exe}: unknown overrides'
 
 
-def test_setup_py_installs_the_launch_and_config_files():
-    text = (ROOT / 'setup.py').read_text()
-    assert "glob('launch/*.py')" in text and "glob('config/*.yaml')" in text
+def _setup_kwargs(monkeypatch):
+    """Run setup.py as the build does, with ``setuptools.setup`` capturing its arguments."""
+    import runpy
+
+    import setuptools
+    captured = {}
+    monkeypatch.setattr(setuptools, 'setup', lambda **kw: captured.update(kw))
+    monkeypatch.chdir(ROOT)
+    runpy.run_path(str(ROOT / 'setup.py'), run_name='__main__')
+    return captured
+
+
+def test_setup_py_installs_the_launch_and_config_files(monkeypatch):
+    # Where each file lands in the install tree (ros2 launch / the nodes look there).
+    installed = {}
+    for dest, files in _setup_kwargs(monkeypatch)['data_files']:
+        for f in files:
+            installed[f] = dest
+    share = 'share/dmp_otsa_ros'
+    expected = {'package.xml': share,
+                'resource/dmp_otsa_ros': 'share/ament_index/resource_index/packages'}
+    for pattern, dest in (('launch/*.launch.py', share + '/launch'),
+                          ('config/*.yaml', share + '/config'),
+                          ('config/scenarios/*.yaml', share + '/config/scenarios')):
+        found = sorted(ROOT.glob(pattern))
+        assert found, pattern
+        expected.update({f.relative_to(ROOT).as_posix(): dest for f in found})
+    assert {f: installed.get(f) for f in expected} == expected

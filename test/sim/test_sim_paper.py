@@ -7,6 +7,7 @@ at least 3x smaller than NOA's; at F/mg = 0.2 OTSA's mean touchdown error over
 the sweep's seeds is below NOA's; in IV-C OTSA lands on the moving pad.
 """
 
+import dataclasses
 import json
 import math
 import os
@@ -17,6 +18,7 @@ import pytest
 from dmp_otsa_ros.cli import reproduce_paper
 from dmp_otsa_ros.sim.runner import run_scenario
 from dmp_otsa_ros.sim.scenario import load_scenario, scenario_dir
+from dmp_otsa_ros.sim.world import SimWorld
 
 
 def _load(stem):
@@ -49,18 +51,48 @@ def test_ivb_push_window_and_series(ivb):
     inside = (s['t'] > start + 0.02) & (s['t'] < end - 0.02)
     assert np.allclose(s['force'][inside], [-1.0, 1.0, 0.0])
     assert len(s['t']) == len(s['position']) == len(s['tau'])
-    assert r.max_tracking_error_m == pytest.approx(
-        np.max(np.linalg.norm(s['position'] - s['sp_position'], axis=1)[s['planning'] > 0]),
-        rel=1e-9)
 
 
-def test_a_landed_vehicle_stays_put_in_the_run(ivb):
-    r = ivb['noa']
-    s = r.series
-    after = s['t'] > r.touchdown_time_s + 1e-9
-    assert after.any() or r.touchdown_time_s >= s['t'][-1] - 0.02
-    if after.any():
-        assert np.ptp(s['position'][after], axis=0).max() == 0.0
+@pytest.mark.parametrize('mode', ['otsa', 'noa'])
+def test_the_push_shows_in_the_tracking_error(ivb, mode):
+    # The 1.4 N push for 3 s must knock the vehicle well off its setpoint, compared
+    # with the same flight without it; and the runner's metric must agree with the
+    # error the planner itself filtered (eq. 23: a low-pass of the same |y_s - y|,
+    # against the setpoint of the tick before, so never above the metric's maximum
+    # by more than a tick's travel, and near it after a push much longer than the
+    # filter's 0.5 s).
+    pushed = ivb[mode]
+    calm = run_scenario(dataclasses.replace(_load('ivb_impulse'), disturbances=()), mode,
+                        record=False)
+    assert calm.outcome == 'done' and calm.max_tracking_error_m < 0.1
+    assert pushed.max_tracking_error_m > max(0.2, 2.0 * calm.max_tracking_error_m)
+    filtered = float(np.max(pushed.series['error']))
+    assert 0.7 * pushed.max_tracking_error_m < filtered < pushed.max_tracking_error_m + 0.01
+
+
+def test_a_landed_vehicle_stays_put_in_the_run():
+    # The run ends at touchdown, so check it in the run's own world: IV-B's world
+    # (its pad, its push), the LAND descent the runner flies after DONE, then the
+    # push and a setpoint far away. A touched-down vehicle must not move at all.
+    world = SimWorld.from_scenario(_load('ivb_impulse'))
+    above = world.pad_position() + [0.1, -0.1, 0.5]
+    world.set_setpoint(above)
+    world.advance(8.0, 0.002)
+    world.start_maneuver()
+    world.land(world.position, yaw=0.0)
+    while not world.landed and world.time < 20.0:
+        world.land_tick(0.01)
+        world.advance(0.01, 0.002)
+    assert world.landed and world.quad.landed_on == 'pad'
+    where = world.position
+    world.set_phase(0.1)                                 # IV-B's push starts at s = 0.2
+    world.set_setpoint((0.0, 0.0, 2.0))                  # and the controller pulls away
+    pushed = []
+    for _ in range(200):                                 # 2 s of the 3 s push
+        world.advance(0.01, 0.002)
+        pushed.append(np.linalg.norm(world.external_force))
+    assert min(pushed) > 1.0                             # the 1.4 N push acted throughout
+    np.testing.assert_array_equal(world.position, where)
 
 
 def test_wind_otsa_better_than_noa_at_a_nonzero_level():
@@ -84,7 +116,6 @@ def test_ivc_otsa_lands_on_the_moving_pad():
 
 def test_trigger_timeout_aborts():
     sc = _load('ivc_moving_goal')
-    import dataclasses
     sc = dataclasses.replace(sc, trigger=dataclasses.replace(sc.trigger, position=(5.0, 0, 0),
                                                              timeout=1.0))
     r = run_scenario(sc, 'otsa', record=False)
@@ -102,8 +133,17 @@ def test_reproduce_paper_quick_json(tmp_path, capsys):
     assert summary['speedup'] > 1.0
     scenarios = {row['scenario'] for row in summary['rows']}
     assert scenarios == {e[0] for e in reproduce_paper.EXPERIMENTS}
+    # The paper's column shows the figures each scenario file records from the paper
+    # (two independent copies: the table's and the files' must agree).
+    checked = 0
+    for row in summary['rows']:
+        paper = _load(row['scenario']).paper.get('final_error_cm')
+        if paper:
+            assert (float(row['paper_noa']), float(row['paper_otsa'])) == \
+                (paper['noa'], paper['otsa']), row['scenario']
+            checked += 1
+    assert checked == 3                       # IV-B impulse, V-D wind, V-D pull
     ivb = next(r for r in summary['rows'] if r['scenario'] == 'ivb_impulse')
-    assert ivb['paper_noa'] == '17.55' and ivb['paper_otsa'] == '3.48'
     assert ivb['otsa']['mean_cm'] < ivb['noa']['mean_cm']
     assert 'speed-up' in captured.out and 'IV-B impulse' in captured.out
     assert captured.err.count('/') >= summary['landings']     # progress on stderr
