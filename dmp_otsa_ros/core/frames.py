@@ -1,4 +1,5 @@
-"""Frame conventions, in one place (numpy only).
+"""
+Frame conventions, in one place (numpy only).
 
 ROS side (REP-103): world ENU (x east, y north, z up), body FLU (x forward,
 y left, z up), quaternions ordered ``(x, y, z, w)``, yaw counter-clockwise from
@@ -24,12 +25,17 @@ import math
 import numpy as np
 
 __all__ = [
+    'WORLD_FRAME', 'BODY_FRAME', 'GOAL_CHILD_FRAME',
     'enu_to_ned', 'ned_to_enu', 'flu_to_frd', 'frd_to_flu',
     'quat_multiply', 'xyzw_to_wxyz', 'wxyz_to_xyzw',
     'quat_enu_flu_to_ned_frd', 'quat_ned_frd_to_enu_flu',
     'yaw_enu_to_ned', 'yaw_ned_to_enu', 'wrap_pi',
     'yaw_to_quat_xyzw', 'quat_xyzw_to_yaw', 'quat_xyzw_to_rotation',
 ]
+
+WORLD_FRAME = 'map'            #: the world frame of every topic (ENU)
+BODY_FRAME = 'base_link'       #: the vehicle body frame (FLU), child of vehicle/odometry
+GOAL_CHILD_FRAME = 'landing_pad'  #: child frame of goal/odometry (pad centre, z up, x heading)
 
 _S = math.sqrt(0.5)
 _Q_ENU_NED = np.array([_S, _S, 0.0, 0.0])   # xyzw: pi about (1, 1, 0)/sqrt(2)
@@ -73,7 +79,7 @@ def xyzw_to_wxyz(q) -> np.ndarray:
 
 
 def wxyz_to_xyzw(q) -> np.ndarray:
-    """MAVLink order ``(w, x, y, z)`` to ROS order ``(x, y, z, w)``."""
+    """Reorder a quaternion from MAVLink ``(w, x, y, z)`` to ROS ``(x, y, z, w)``."""
     q = np.asarray(q, dtype=float)
     return np.array([q[1], q[2], q[3], q[0]])
 

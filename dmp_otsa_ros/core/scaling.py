@@ -1,4 +1,5 @@
-"""Temporal scaling laws: the tracking-error filter and tau (eq. 15-16, 21-23).
+"""
+Temporal scaling laws: the tracking-error filter and tau (eq. 15-16, 21-23).
 
 One :class:`TemporalScaling` serves both planners of the paper:
 
@@ -8,7 +9,7 @@ One :class:`TemporalScaling` serves both planners of the paper:
 In both, ``tau`` follows ``tau_g`` by eq. 15 / 21,
 ``tau' = -kappa_tau (tau - tau_g) + tau_g'``.
 
-Choices where the paper is ambiguous (see README "Implementation notes"):
+Choices where the paper is ambiguous (see docs/design.md, "Implementation notes"):
 
 * eq. 23 is implemented as the low-pass filter the text describes,
   ``e_t = (1 - alpha_e) |y_s - y| + alpha_e e_{t-1}`` (the printed minus sign gives
@@ -42,7 +43,8 @@ def low_pass_error(previous: float, error_abs: float, alpha: float) -> float:
 
 
 class TemporalScaling:
-    """State ``(tau, tau_g, e_t)`` of the temporal scaling of one maneuver.
+    """
+    State ``(tau, tau_g, e_t)`` of the temporal scaling of one maneuver.
 
     Parameters
     ----------
@@ -55,6 +57,7 @@ class TemporalScaling:
     error_adaptation : bool
         True for DMP-OTSA, False for DMP-NOA (``k_c`` is then not used; ``e_t``
         is still filtered and reported).
+
     """
 
     def __init__(self, tau_d, demo_distance, kappa_tau, k_c, alpha_e, distance_min,
@@ -69,7 +72,7 @@ class TemporalScaling:
         self.tau = self.tau_g = self.error = 0.0
 
     def distance_tau(self, distance: float) -> float:
-        """The distance term of eq. 16 / 22 (s), with the distance clamped."""
+        """Return the distance term of eq. 16 / 22 (s), with the distance clamped."""
         d = min(max(distance, self.distance_min), self.distance_max)
         return d * self.tau_per_metre
 
@@ -81,7 +84,8 @@ class TemporalScaling:
 
     def update(self, dt: float, distance: float, distance_rate: float,
                error_abs: float) -> float:
-        """Advance by ``dt`` (s); return the new tau (s).
+        """
+        Advance by ``dt`` (s); return the new tau (s).
 
         ``distance`` is ``||g - y0||`` (m), ``distance_rate`` its time derivative
         from the goal velocity (m/s), ``error_abs`` is ``|y_s - y|`` (m).

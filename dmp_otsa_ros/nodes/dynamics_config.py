@@ -1,4 +1,5 @@
-"""dynamics_node's parameters and the world they describe (ROS-free).
+"""
+dynamics_node's parameters and the world they describe (ROS-free).
 
 :data:`SPECS` is the one table of dynamics_node's parameter names, defaults,
 ranges and units (``config/dynamics.yaml`` repeats it; a test keeps the two
@@ -12,13 +13,11 @@ from __future__ import annotations
 
 import os
 
+from dmp_otsa_ros.core.frames import BODY_FRAME, WORLD_FRAME
 from dmp_otsa_ros.core.params import ParamSpec
 from dmp_otsa_ros.sim.scenario import load_scenario, scenario_dir, scenario_from_mapping
 
 __all__ = ['SPECS', 'resolve_scenario', 'scenario_of', 'config']
-
-WORLD_FRAME = 'map'       # as dmp_otsa_ros.ros.convert (kept ROS-free here)
-BODY_FRAME = 'base_link'
 
 _V = (-1000.0, 1000.0)
 SPECS = (
@@ -64,7 +63,7 @@ SPECS = (
 
 
 def resolve_scenario(name: str) -> str:
-    """A scenario path: ``name`` if it is a file, else ``<config/scenarios>/<name>.yaml``."""
+    """Return ``name`` if it is a file, else the path ``<config/scenarios>/<name>.yaml``."""
     if os.path.isfile(name):
         return name
     path = os.path.join(scenario_dir(), name if name.endswith('.yaml') else name + '.yaml')
@@ -75,7 +74,7 @@ def resolve_scenario(name: str) -> str:
 
 
 def scenario_of(v: dict):
-    """The :class:`~dmp_otsa_ros.sim.scenario.Scenario` of the parameter values ``v``."""
+    """Return the :class:`~dmp_otsa_ros.sim.scenario.Scenario` of the parameter values ``v``."""
     if v['scenario'].lower() != 'none':
         return load_scenario(resolve_scenario(v['scenario']))
     dist = []
