@@ -1,4 +1,5 @@
-"""Fly a scenario on ArduPilot SITL several times with OTSA and NOA; print the figures.
+"""
+Fly a scenario on ArduPilot SITL several times with OTSA and NOA; print the figures.
 
     python benchmarks/sitl_runs.py [--scenario ivb_impulse] [--runs 3] [--modes otsa noa]
 

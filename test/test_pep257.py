@@ -14,7 +14,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PATHS = ['dmp_otsa_ros', 'test', 'benchmarks', 'launch', 'setup.py']
 # Being rewritten by issue 11's one-simulation-loop change: checked once that lands.
-NOT_YET = {'dmp_otsa_ros/sim/runner.py', 'dmp_otsa_ros/cli/sim_graph.py'}
+NOT_YET: set = set()
 
 pytest.importorskip('pydocstyle',
                     reason="pydocstyle is in the 'test' extra: pip install -e '.[test]'")

@@ -1,4 +1,5 @@
-"""The whole simulated graph in one process: planner, goal tracker, airframe, a topic log.
+"""
+The whole simulated graph in one process: planner, goal tracker, airframe, a topic log.
 
 :class:`SimGraph` builds ``planner_node``, ``goal_tracker_node`` and ``dynamics_node``
 in one ``rclpy.Context`` on one executor, each with its parameters from the
@@ -64,7 +65,8 @@ def config_path(name: str) -> Optional[str]:
 
 
 def params_from_file(path: Optional[str], node_name: str) -> Dict[str, object]:
-    """``{name: value}`` under ``<node_name>: ros__parameters:`` (or ``/**``) of a YAML file.
+    """
+    ``{name: value}`` under ``<node_name>: ros__parameters:`` (or ``/**``) of a YAML file.
 
     Read here rather than passed as ``--params-file`` so that the values apply
     under any namespace (a ``planner_node:`` key matches only ``/planner_node``).
@@ -84,7 +86,7 @@ def _parameters(values: Dict[str, object]) -> List[Parameter]:
 
 
 def _planner_value(name: str, value):
-    """A scenario's planner override in the ROS parameter type of its spec."""
+    """Convert a scenario's planner override to the ROS parameter type of its spec."""
     kind = PLANNER_PARAM_SPECS[name].kind
     if kind == 'float':
         return float(value)
@@ -128,7 +130,8 @@ TOPICS = {
 
 
 class TopicLog(Node):
-    """Subscribes every topic of ``topics`` (default :data:`TOPICS`); keeps ``[t_rx, *row]``.
+    """
+    Subscribes every topic of ``topics`` (default :data:`TOPICS`); keeps ``[t_rx, *row]``.
 
     ``t_rx`` is the node clock at arrival (simulated time with ``use_sim_time``).
     """
@@ -185,7 +188,8 @@ TRUTH_COLUMNS = ['stamp', 'sim_time', 'x', 'y', 'z', 'vx', 'vy', 'vz', 'pad_x', 
 
 
 class SimGraph:
-    """planner + goal tracker + airframe + log in one context and executor.
+    """
+    planner + goal tracker + airframe + log in one context and executor.
 
     Parameters
     ----------
@@ -207,6 +211,7 @@ class SimGraph:
     executor : {'single', 'events'}
         rclpy's SingleThreadedExecutor (what ``rclpy.spin`` and the nodes' ``main()``
         use) or ``rclpy.experimental.EventsExecutor`` (about 1.6 x faster here).
+
     """
 
     def __init__(self, scenario: str, mode: str = 'otsa', speed: Optional[float] = 8.0, *,
@@ -378,7 +383,7 @@ class SimGraph:
         return maneuver_window(self.events, self.log.rows['planner/setpoint'])
 
     def result(self) -> dict:
-        """The outcome in figures (INTERFACE.md's keys and more); nan -> None."""
+        """Return the outcome in figures (docs/interface.md's keys and more); nan -> None."""
         truth = np.array(self.truth) if self.truth else np.zeros((0, len(TRUTH_COLUMNS)))
         t_start, t_end = self._maneuver_window()
         q = self.world.quad
@@ -439,7 +444,8 @@ class SimGraph:
 
 
 def maneuver_window(events, setpoint_rows):
-    """(start, end) stamps of the maneuver from ``(t_rx, state)`` events and setpoint rows.
+    """
+    (start, end) stamps of the maneuver from ``(t_rx, state)`` events and setpoint rows.
 
     The planner publishes the new state before that tick's setpoint: the first
     setpoint received after DONE / ABORTED carries the exact end time.
@@ -460,7 +466,8 @@ def maneuver_window(events, setpoint_rows):
 
 
 def maneuver_figures(truth: np.ndarray, rows: dict, window) -> dict:
-    """The maneuver's figures from ``truth`` (TRUTH_COLUMNS rows) and a TopicLog's ``rows``.
+    """
+    Compute the maneuver's figures from ``truth`` (TRUTH_COLUMNS rows) and TopicLog ``rows``.
 
     ``final_error_m`` / ``final_error_xy_m``: vehicle - pad at the end of ``window``
     (the last row when it has not ended); ``duration_s``, ``wait_s`` (from the first
@@ -491,7 +498,8 @@ def maneuver_figures(truth: np.ndarray, rows: dict, window) -> dict:
 
 def plot_landing(path: str, truth: np.ndarray, rows: dict, window, pushes, pad_corners,
                  title: str) -> str:
-    """Write the landing figure: 3-D path, positions, phase and tau over time.
+    """
+    Write the landing figure: 3-D path, positions, phase and tau over time.
 
     ``truth``: rows of :data:`TRUTH_COLUMNS`; ``rows``: a :class:`TopicLog`'s rows;
     ``window``: (start, end) stamps of the maneuver; ``pushes``: [(start, end)] stamps;
@@ -563,5 +571,5 @@ def plot_landing(path: str, truth: np.ndarray, rows: dict, window, pushes, pad_c
 
 
 def _interp(table: np.ndarray, t: float) -> np.ndarray:
-    """The row of ``table`` (stamp in column 0) interpolated at stamp ``t``."""
+    """Interpolate the row of ``table`` (stamp in column 0) at stamp ``t``."""
     return np.array([np.interp(t, table[:, 0], table[:, i]) for i in range(table.shape[1])])

@@ -1,4 +1,5 @@
-"""The bridge: one MAVLink link to ArduPilot Copter, driven by :meth:`Bridge.tick`.
+"""
+The bridge: one MAVLink link to ArduPilot Copter, driven by :meth:`Bridge.tick`.
 
 No ROS here. The node calls :meth:`Bridge.tick` at ``tick_rate_hz`` and feeds
 setpoints, planner states and mocap poses in; the bridge calls back with
@@ -82,7 +83,8 @@ class _Counters:
 
 
 class Bridge:
-    """The MAVLink side of ``mavlink_bridge_node``.
+    """
+    The MAVLink side of ``mavlink_bridge_node``.
 
     Parameters
     ----------
@@ -92,6 +94,7 @@ class Bridge:
     on_event : callable(level, text), optional      level 'info', 'warn' or 'error'
     connection : pymavlink mavfile, optional        opened from ``config`` if None
     clock : callable() -> float, optional           monotonic seconds (tests pass their own)
+
     """
 
     #: Parameters that need a new connection: :meth:`reconfigure` refuses to change them.
@@ -148,7 +151,7 @@ class Bridge:
             self.warn('send', f'MAVLink send failed: {exc}')
 
     def event(self, level: str, text: str):
-        """Report one event (``vehicle/event``)."""
+        """Report one event: a ``vehicle/event`` line."""
         self._on_event(level, text)
 
     def warn(self, key: str, text: str, level: str = 'warn'):
@@ -239,7 +242,7 @@ class Bridge:
         self.gate.feed(GateEvent.VEHICLE_LOST, reason)
 
     def on_heartbeat(self, msg):
-        """A HEARTBEAT (from any system): link state, mode and arming."""
+        """Take a HEARTBEAT (from any system): link state, mode and arming."""
         was_up = self.link.up
         left_guided = self.link.custom_mode == GUIDED
         for text in self.link.on_heartbeat(msg, self.now):
@@ -250,7 +253,8 @@ class Bridge:
 
     # ------------------------------------------------------------------ tick
     def tick(self, ros_now: float | None = None):
-        """Read the link, run timers, procedures and the watchdog.
+        """
+        Read the link, run timers, procedures and the watchdog.
 
         ``ros_now``: receiver time for odometry stamps, s (default ``time.time()``).
         """
@@ -283,7 +287,8 @@ class Bridge:
     # ------------------------------------------------------------------ inputs
     def on_setpoint(self, sp: Setpoint, stamp: float | None = None,
                     ros_now: float | None = None) -> tuple[bool, str]:
-        """Forward a planner setpoint if every rule allows it; return (sent, why not).
+        """
+        Forward a planner setpoint if every rule allows it; return (sent, why not).
 
         ``stamp`` (its header stamp, s) and ``ros_now`` (the receiver's clock, s),
         when given, refuse out-of-order and stale setpoints.

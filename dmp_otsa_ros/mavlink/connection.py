@@ -1,4 +1,5 @@
-"""The byte link to the autopilot: open it from ``fcu_url``, and reopen it when it drops.
+"""
+The byte link to the autopilot: open it from ``fcu_url``, and reopen it when it drops.
 
 A serial port that disappears (USB unplugged, an FTDI reset) or a TCP connection
 that the other end closes is closed here and reopened with back-off: the first
@@ -37,7 +38,8 @@ def _raise_dropped(what: str):
 
 
 class Connection:
-    """One pymavlink ``mavfile`` that is reopened when it drops (module docstring).
+    """
+    One pymavlink ``mavfile`` that is reopened when it drops (module docstring).
 
     Parameters
     ----------
@@ -46,6 +48,7 @@ class Connection:
     signing_key : bytes or None
     on_event : callable(level, text)
     mavfile : optional                 an open mavfile to use (tests); never reopened
+
     """
 
     def __init__(self, url: FcuUrl, system_id: int, component_id: int,
@@ -113,7 +116,8 @@ class Connection:
                     'autopilot\'s heartbeat')
 
     def recv_msg(self, now: float):
-        """The next message (or BAD_DATA), None if nothing is waiting or the link is closed.
+        """
+        Return the next message (or BAD_DATA), None if nothing is waiting or the link is closed.
 
         Raises nothing: a receive error on TCP or serial drops the connection; on UDP
         it is raised as OSError for the caller to report (nothing to reopen).

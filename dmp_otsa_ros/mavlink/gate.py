@@ -1,4 +1,5 @@
-"""The setpoint gate and limits: whether and how ``planner/setpoint`` goes to the autopilot.
+"""
+The setpoint gate and limits: whether and how ``planner/setpoint`` goes to the autopilot.
 
 No I/O and no clock in :class:`SetpointGate`: the bridge feeds it events and
 it answers with its state; every transition is reported through ``on_transition``
@@ -102,7 +103,8 @@ GUIDED_STATES = frozenset({S.READY, S.FORWARDING})
 
 
 class SetpointGate:
-    """The gate's state and its transitions (module docstring).
+    """
+    The gate's state and its transitions (module docstring).
 
     Parameters
     ----------
@@ -111,6 +113,7 @@ class SetpointGate:
     vehicle_ok : callable() -> bool
         Whether the vehicle takes setpoints now (link up, GUIDED, armed); resolves
         the table's CLEAR and MANEUVER targets.
+
     """
 
     def __init__(self, vehicle_ok: Callable[[], bool],
@@ -137,7 +140,7 @@ class SetpointGate:
         return self.reason if self.state in (GateState.INTERRUPTED, GateState.HOLDING) else ''
 
     def next_state(self, event: GateEvent) -> GateState | None:
-        """The state ``event`` leads to now (None: no transition)."""
+        """Return the state ``event`` leads to now (None: no transition)."""
         target = TRANSITIONS.get((self.state, event))
         if target == CLEAR:
             return GateState.READY if self._vehicle_ok() else GateState.BLOCKED
@@ -156,7 +159,8 @@ class SetpointGate:
 
 
 class SetpointForwarder:
-    """``planner/setpoint`` -> SET_POSITION_TARGET_LOCAL_NED, through the gate and the limits.
+    """
+    ``planner/setpoint`` -> SET_POSITION_TARGET_LOCAL_NED, through the gate and the limits.
 
     A setpoint is forwarded only while the vehicle takes setpoints and the gate
     is FORWARDING; when the node gives its stamp, only if it is newer than the

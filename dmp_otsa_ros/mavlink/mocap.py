@@ -1,4 +1,5 @@
-"""Motion capture out: ``vehicle/mocap_pose`` to the autopilot's EKF as VISION_POSITION_ESTIMATE.
+"""
+Motion capture out: ``vehicle/mocap_pose`` to the autopilot's EKF as VISION_POSITION_ESTIMATE.
 
 A pose is forwarded when its frame is ``map_frame``, it is finite with a unit
 quaternion and a plausible position, its stamp is newer than the last one sent,

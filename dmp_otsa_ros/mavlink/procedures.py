@@ -1,4 +1,5 @@
-"""Procedures: take-off, land, the ``on_done`` touchdown, a mode switch -- multi-step, by the tick.
+"""
+Procedures: take-off, land, the ``on_done`` touchdown, a mode switch -- multi-step, by the tick.
 
 A :class:`Procedure` is a generator of steps that the bridge's tick advances
 once per tick (it never blocks); when it ends, ``ok`` and ``message`` tell the
@@ -63,7 +64,7 @@ class Procedure:
             self._callbacks.append(callback)
 
     def step(self):
-        """Advance one step (called by the tick)."""
+        """Advance by one tick of the bridge."""
         if self.done.is_set():
             return
         try:

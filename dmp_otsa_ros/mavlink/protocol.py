@@ -1,4 +1,5 @@
-"""MAVLink 2 plumbing: the dialect, ArduPilot Copter constants, connections, signing keys.
+"""
+MAVLink 2 plumbing: the dialect, ArduPilot Copter constants, connections, signing keys.
 
 Everything that touches pymavlink's global state is here. pymavlink picks the
 wire protocol from the ``MAVLINK20`` environment variable when a dialect is
@@ -89,7 +90,8 @@ _SERIAL_RE = re.compile(r'^(?P<dev>(/|COM|com)[^:,]*)(?:[:,](?P<baud>\d+))?$')
 
 
 def parse_fcu_url(url: str, default_baud: int = 921600) -> FcuUrl:
-    """Parse an ``fcu_url``; raise ValueError naming it if it is none of the forms.
+    """
+    Parse an ``fcu_url``; raise ValueError naming it if it is none of the forms.
 
     Forms: ``udpin:HOST:PORT``, ``udpout:HOST:PORT``, ``tcp:HOST:PORT``,
     ``tcpin:HOST:PORT``, ``/dev/ttyACM0:921600`` or ``/dev/ttyACM0,921600``.
@@ -115,7 +117,8 @@ def parse_fcu_url(url: str, default_baud: int = 921600) -> FcuUrl:
 
 def open_connection(url: FcuUrl, system_id: int, component_id: int,
                     signing_key: bytes | None = None, link_id: int = 0, retries: int = 3):
-    """Open a MAVLink 2 connection (a pymavlink ``mavfile``).
+    """
+    Open a MAVLink 2 connection (a pymavlink ``mavfile``).
 
     ``retries``: TCP connection attempts, 1 s apart (1: one attempt, no wait).
     pymavlink's own reconnect is off (it would sleep inside ``recv``); see
@@ -149,7 +152,8 @@ def open_connection(url: FcuUrl, system_id: int, component_id: int,
 
 
 def load_signing_key(path: str) -> tuple[bytes, list[str]]:
-    """Read a MAVLink 2 signing key: a file of 64 hexadecimal characters or of 32 raw bytes.
+    """
+    Read a MAVLink 2 signing key: a file of 64 hexadecimal characters or of 32 raw bytes.
 
     Returns ``(key, warnings)``; the warnings name a key file that other users
     can read. Raises ValueError naming the file for anything else.

@@ -1,4 +1,5 @@
-"""Messages in: heartbeats, vehicle state, command answers; our heartbeat, stream requests.
+"""
+Messages in: heartbeats, vehicle state, command answers; our heartbeat, stream requests.
 
 :class:`MessageStreams` reads everything the autopilot sends (through the bridge's
 :class:`~dmp_otsa_ros.mavlink.connection.Connection`), keeps the vehicle state the
@@ -36,7 +37,8 @@ REBOOT_AFTER = 5                # "older" positions in a row that mean the boot 
 
 
 class MessageStreams:
-    """The vehicle state from the autopilot's messages (module docstring).
+    """
+    The vehicle state from the autopilot's messages (module docstring).
 
     ``bridge`` gives the clock (``now``), the config, the link monitor, the
     command manager, ``send``, ``event``, ``warn`` and ``counters``.
@@ -58,11 +60,11 @@ class MessageStreams:
 
     # ------------------------------------------------------------------ vehicle state
     def fresh_position(self) -> bool:
-        """A LOCAL_POSITION_NED arrived within ``state_timeout``."""
+        """Tell whether a LOCAL_POSITION_NED arrived within ``state_timeout``."""
         return self.b.now - self.position_time <= self.b.config.state_timeout
 
     def current_yaw(self) -> float | None:
-        """The vehicle's yaw (ENU, rad) from a fresh attitude, else None."""
+        """Return the vehicle's yaw (ENU, rad) from a fresh attitude, else None."""
         fresh = self.b.now - self.attitude_time <= self.b.config.state_timeout
         if self.attitude is not None and fresh:
             return quat_xyzw_to_yaw(self.attitude)
@@ -159,7 +161,7 @@ class MessageStreams:
 
     # ------------------------------------------------------------------ out
     def on_link_up(self):
-        """A (new) autopilot link: ask for the streams again, send the EKF origin."""
+        """Handle a (new) autopilot link: ask for the streams again, send the EKF origin."""
         b = self.b
         self.handles.clear()
         self._last_request = -math.inf
@@ -172,7 +174,7 @@ class MessageStreams:
             b.event('info', f'sent SET_GPS_GLOBAL_ORIGIN {lat:.7f}, {lon:.7f}, {alt:.1f} m')
 
     def rates_changed(self):
-        """The configured rates changed: request them again."""
+        """Handle changed stream rates: request them again."""
         self.handles.clear()
         self._last_request = -math.inf
 

@@ -1,4 +1,5 @@
-"""The setpoint watchdog and the hold: stop the vehicle when a forwarded stream stops.
+"""
+The setpoint watchdog and the hold: stop the vehicle when a forwarded stream stops.
 
 While the gate is FORWARDING, a gap of more than ``setpoint_timeout`` s since
 the last forwarded setpoint (the planner died, hung or lost its data) stops the

@@ -1,4 +1,5 @@
-"""mavlink_bridge_node: pymavlink link to ArduPilot Copter (a thin shell around mavlink.bridge).
+"""
+mavlink_bridge_node: pymavlink link to ArduPilot Copter (a thin shell around mavlink.bridge).
 
 Every ``1 / tick_rate_hz`` s it reads the link and runs the bridge's timers
 (:class:`dmp_otsa_ros.mavlink.bridge.Bridge`: heartbeat, link state, streams,

@@ -1,4 +1,5 @@
-"""Closed-loop runs: core planner at 100 Hz -> ArduPilot-like controller -> dynamics.
+"""
+Closed-loop runs: core planner at 100 Hz -> ArduPilot-like controller -> dynamics.
 
 :func:`run_scenario` flies one scenario with one planner mode and seed:
 
@@ -140,7 +141,8 @@ def run_scenario(scenario, mode: str = 'otsa', seed: int | None = None, *,
                  physics_hz: float = 500.0, record: bool = True,
                  vehicle: QuadrotorParams | None = None,
                  gains: ArduCopterGains | None = None) -> RunResult:
-    """Fly ``scenario`` once with planner ``mode`` ('otsa' or 'noa') and ``seed``.
+    """
+    Fly ``scenario`` once with planner ``mode`` ('otsa' or 'noa') and ``seed``.
 
     ``seed`` (default: the scenario's) draws the random parts (wind direction,
     push size, direction and moment); one seed gives both modes the same draws.

@@ -1,4 +1,5 @@
-"""A ground-station MAVLink link to the SITL: disturbances and a pilot. No ROS here.
+"""
+A ground-station MAVLink link to the SITL: disturbances and a pilot. No ROS here.
 
 :class:`GroundStation` talks to ``SERIAL1`` of a :class:`~.process.SitlProcess` as
 system 255 (a GCS), the way a pilot's radio link would: it sets the simulator's
@@ -32,7 +33,8 @@ GCS_SYSTEM_ID = 255
 
 
 def enu_accel_to_body_frd(accel_enu, yaw_enu: float) -> np.ndarray:
-    """An ENU acceleration (m/s^2) in the body frame FRD of a level vehicle with ``yaw_enu``.
+    """
+    Turn an ENU acceleration (m/s^2) into the body frame FRD of a level vehicle.
 
     ``yaw_enu``: rad, counter-clockwise from east (REP-103). ENU -> NED swaps x and y
     and negates z; the NED heading is pi/2 - yaw; FRD x = cos(h) N + sin(h) E,
@@ -66,7 +68,8 @@ class GroundStation:
         self._reader: Optional[threading.Thread] = None
 
     def connect(self) -> None:
-        """Open the link (on first use): retried until ``timeout``, then RuntimeError.
+        """
+        Open the link (on first use): retried until ``timeout``, then RuntimeError.
 
         The SITL opens SERIAL1 only once a client is on SERIAL0, so this waits for
         the bridge to be connected first.
@@ -138,7 +141,8 @@ class GroundStation:
                                    f'{timeout:g} s')
 
     def shove(self, accel_enu: Sequence[float], duration: float, yaw_enu: float) -> np.ndarray:
-        """Push the vehicle: ``accel_enu`` (m/s^2) for ``duration`` s; returns the FRD vector.
+        """
+        Push the vehicle: ``accel_enu`` (m/s^2) for ``duration`` s; returns the FRD vector.
 
         ``SIM_SHOVE_X/Y/Z`` are set first; ``SIM_SHOVE_TIME`` (ms) starts the push.
         """

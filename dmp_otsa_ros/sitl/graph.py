@@ -1,4 +1,5 @@
-"""The landing graph on a real ArduPilot: SITL + mavlink_bridge_node + planner + tracker.
+"""
+The landing graph on a real ArduPilot: SITL + mavlink_bridge_node + planner + tracker.
 
 :class:`SitlGraph` is what ``landing_sim --autopilot sitl`` flies and what the tests
 in ``test/sitl/`` build on. In one ``rclpy.Context`` and one executor it runs
@@ -71,7 +72,7 @@ WIND_UPDATE_PERIOD = 1.0   # s between SIM_WIND_SPD / SIM_WIND_DIR updates (eq. 
 
 
 def check_scenario(sc: Scenario) -> None:
-    """ValueError when the SITL cannot fly ``sc`` (moving or raised pad, pad-driven start)."""
+    """Raise ValueError when the SITL cannot fly ``sc`` (moving/raised pad, pad trigger)."""
     if sc.pad_segments and any(any(abs(c) > 0.0 for c in v) for _, v in sc.pad_segments):
         raise ValueError(f'scenario {sc.name}: its pad moves; the SITL\'s ground does not, so '
                          'a touchdown on a moving pad cannot be flown there (use --autopilot '
@@ -135,7 +136,8 @@ class _GcsWorker:
 
 
 class SitlGraph:
-    """bridge + planner + tracker + pad mocap + log on a running SITL (module docstring).
+    """
+    bridge + planner + tracker + pad mocap + log on a running SITL (module docstring).
 
     Parameters
     ----------
@@ -155,6 +157,7 @@ class SitlGraph:
         The bridge's ``on_done`` (default: config/bridge.yaml's).
     say : callable(str)
         Progress lines.
+
     """
 
     def __init__(self, sitl_url: str, gcs: GroundStation, scenario: str, mode: str = 'otsa', *,
@@ -212,7 +215,7 @@ class SitlGraph:
         self.say(f'sitl: {text}')
 
     def now(self) -> float:
-        """The graph's clock (ROS time of the log node, = wall time here), s."""
+        """Return the graph's clock (ROS time of the log node, = wall time here), s."""
         return self.log.get_clock().now().nanoseconds * 1e-9
 
     def spin_until(self, predicate: Callable[[], bool], timeout: float,
@@ -243,12 +246,12 @@ class SitlGraph:
         return bool(response.success), response.message
 
     def latest(self, topic: str):
-        """The last logged row of ``topic`` (without t_rx), or None."""
+        """Return the last logged row of ``topic`` (without t_rx), or None."""
         rows = self.log.rows[topic]
         return rows[-1][1:] if rows else None
 
     def bridge_position(self) -> Optional[np.ndarray]:
-        """The EKF position the bridge last published (ENU, m), or None."""
+        """Return the EKF position the bridge last published (ENU, m), or None."""
         row = self.latest('vehicle/odometry')
         return None if row is None else np.array(row[1:4])
 
@@ -444,7 +447,7 @@ class SitlGraph:
         return np.array(out)
 
     def result(self) -> dict:
-        """The outcome in the simulated run's figures (docs/interface.md keys and more)."""
+        """Return the outcome in the simulated run's figures (docs/interface.md keys, more)."""
         truth = self.truth()
         t_start, t_end = maneuver_window(self.events, self.log.rows['planner/setpoint'])
         res: Dict[str, object] = {
@@ -471,7 +474,7 @@ class SitlGraph:
                     (None if isinstance(v, float) else v)) for k, v in res.items()}
 
     def write(self, out_dir: str) -> List[str]:
-        """The topic CSVs, ``truth.csv`` (EKF odometry) and ``landing_sim.png``."""
+        """Write the topic CSVs, ``truth.csv`` (EKF odometry) and ``landing_sim.png``."""
         import csv
         import os
         os.makedirs(out_dir, exist_ok=True)

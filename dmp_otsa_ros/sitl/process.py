@@ -1,4 +1,5 @@
-"""Find, start and stop an ArduPilot Copter SITL (``arducopter``) process. No ROS here.
+"""
+Find, start and stop an ArduPilot Copter SITL (``arducopter``) process. No ROS here.
 
 Where the autopilot comes from (docs/interface.md, "The ArduPilot SITL used by tests"):
 
@@ -44,7 +45,7 @@ class SitlNotFound(RuntimeError):
 
 
 def how_to_get_sitl() -> str:
-    """The sentence that tells a user how to provide an ArduPilot SITL."""
+    """Return the sentence that tells a user how to provide an ArduPilot SITL."""
     return ('no ArduPilot SITL found: set ARDUPILOT_SITL to an arducopter SITL binary '
             '(and ARDUPILOT_DEFAULTS to its defaults file, else copter.parm beside it), or '
             'put arducopter on PATH; build one from the ArduPilot repository with '
@@ -52,7 +53,7 @@ def how_to_get_sitl() -> str:
 
 
 def find_binary(env: Optional[Mapping[str, str]] = None) -> Optional[str]:
-    """The ``arducopter`` binary to run, or None (``$ARDUPILOT_SITL`` first)."""
+    """Return the ``arducopter`` binary to run, or None (``$ARDUPILOT_SITL`` first)."""
     env = os.environ if env is None else env
     named = env.get('ARDUPILOT_SITL', '').strip()
     if named:
@@ -62,7 +63,7 @@ def find_binary(env: Optional[Mapping[str, str]] = None) -> Optional[str]:
 
 
 def find_defaults(binary: str, env: Optional[Mapping[str, str]] = None) -> Optional[str]:
-    """The defaults file: ``$ARDUPILOT_DEFAULTS``, else ``copter.parm`` beside ``binary``."""
+    """Find the defaults file: ``$ARDUPILOT_DEFAULTS``, else ``copter.parm`` by ``binary``."""
     env = os.environ if env is None else env
     named = env.get('ARDUPILOT_DEFAULTS', '').strip()
     path = (os.path.abspath(os.path.expanduser(named)) if named else
@@ -80,7 +81,7 @@ def _port_free(port: int, kind: int) -> bool:
 
 
 def free_instance(first: int = 0, count: int = 50) -> int:
-    """The first ``-I`` instance from ``first`` whose ports are all free."""
+    """Return the first ``-I`` instance from ``first`` whose ports are all free."""
     for instance in range(first, first + count):
         off = PORT_STEP * instance
         if all(_port_free(p + off, socket.SOCK_STREAM) for p in BASE_TCP_PORTS) and \
@@ -90,7 +91,8 @@ def free_instance(first: int = 0, count: int = 50) -> int:
 
 
 class SitlProcess:
-    """One ``arducopter`` SITL process; use as a context manager or call start/stop.
+    """
+    One ``arducopter`` SITL process; use as a context manager or call start/stop.
 
     Parameters
     ----------
@@ -103,6 +105,7 @@ class SitlProcess:
         ``--speedup``; 1 for a ROS graph on wall time.
     model : str
         ``--model`` (``quad``: ArduPilot's built-in 3 kg quadrotor).
+
     """
 
     def __init__(self, binary: Optional[str] = None, defaults: Optional[str] = None,
@@ -123,22 +126,22 @@ class SitlProcess:
 
     # -- addresses ----------------------------------------------------------------------
     def port(self, serial: int) -> int:
-        """The TCP port of ``SERIAL<serial>`` (0, 1 or 2)."""
+        """Return the TCP port of ``SERIAL<serial>`` (0, 1 or 2)."""
         return BASE_TCP_PORTS[serial] + PORT_STEP * self.instance
 
     @property
     def url(self) -> str:
-        """pymavlink URL of SERIAL0 (the flight stack's link)."""
+        """Return the pymavlink URL of SERIAL0 (the flight stack's link)."""
         return f'tcp:127.0.0.1:{self.port(0)}'
 
     @property
     def gcs_url(self) -> str:
-        """pymavlink URL of SERIAL1 (a ground station's link)."""
+        """Return the pymavlink URL of SERIAL1 (a ground station's link)."""
         return f'tcp:127.0.0.1:{self.port(1)}'
 
     # -- life cycle -----------------------------------------------------------------------
     def command(self) -> list:
-        """The command line that :meth:`start` runs."""
+        """Return the command line that :meth:`start` runs."""
         return [self.binary, '--model', self.model, '--speedup', f'{self.speedup:g}',
                 '--defaults', self.defaults, '-I', str(self.instance), '--wipe']
 
@@ -170,7 +173,7 @@ class SitlProcess:
             self._lines.append(raw.decode('utf-8', 'replace').rstrip())
 
     def output(self, lines: int = 40) -> str:
-        """The last ``lines`` lines the process printed."""
+        """Return the last ``lines`` lines the process printed."""
         return '\n'.join(list(self._lines)[-lines:])
 
     @property

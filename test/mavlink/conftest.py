@@ -22,7 +22,8 @@ from dmp_otsa_ros.mavlink.config import BridgeConfig  # noqa: E402
 
 
 class Recorder:
-    """A bridge with its callbacks recorded, ticked by :meth:`run_until`.
+    """
+    A bridge with its callbacks recorded, ticked by :meth:`run_until`.
 
     ``tick_clock=True`` gives the bridge a clock that advances ``period`` per tick
     of :meth:`run_until`, whatever the wall clock does: its timers (watchdog,

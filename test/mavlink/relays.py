@@ -1,4 +1,5 @@
-"""Byte relays between a bridge and the fake autopilot's UDP port, that a test can cut.
+"""
+Byte relays between a bridge and the fake autopilot's UDP port, that a test can cut.
 
 :class:`TcpRelay` serves TCP on 127.0.0.1 (as ArduPilot SITL does on 5760);
 :class:`PtyRelay` is a serial port: a pseudo-terminal reached through a symlink

@@ -1,4 +1,5 @@
-"""The bridge rows of docs/fault_matrix_bridge.md: bad input, reboots, restarts, fuzz, signing.
+"""
+The bridge rows of docs/fault_matrix_bridge.md: bad input, reboots, restarts, fuzz, signing.
 
 Every row ends in a named refusal or a safe hold; none forwards a wild setpoint.
 """
@@ -273,7 +274,7 @@ def _junk(rng: random.Random, frames: int, valid: list) -> bytes:
 
 
 def _fuzz_bridge(data: bytes, key=None, key_file=None):
-    """A bridge READY (GUIDED, armed, planner WAITING) on a frozen clock, then ``data``."""
+    """Make a bridge READY (GUIDED, armed, planner WAITING) on a frozen clock, then ``data``."""
     enc = _encoder(key)
     good = mav.MAVLink_heartbeat_message(mav.MAV_TYPE_QUADROTOR,
                                          mav.MAV_AUTOPILOT_ARDUPILOTMEGA,

@@ -19,7 +19,8 @@ def sp(pos, vel=(0.0, 0.0, 0.0), acc=(0.0, 0.0, 0.0), yaw=0.0):
 
 
 def ready(rec, peer, position=(0.0, 0.0, 1.5)):
-    """Peer hovering in GUIDED, armed, at ``position`` (ENU); bridge connected, forwarding.
+    """
+    Peer hovering in GUIDED, armed, at ``position`` (ENU); bridge connected, forwarding.
 
     The gate opens for a new maneuver only: planner/state WAITING (gate READY), then
     LANDING (FORWARDING).
@@ -338,7 +339,8 @@ def test_mocap_forwarded_as_vision_position_estimate(peer, make_bridge):
 
 
 def test_pilot_takeover_not_undone_by_the_old_maneuver(peer, make_bridge):
-    """Issue 9 hole 1: LANDING -> ABORTED must not clear a pilot take-over.
+    """
+    Issue 9 hole 1: LANDING -> ABORTED must not clear a pilot take-over.
 
     Before the gate this forwarded 136 setpoints of the old maneuver's hold after
     GUIDED returned and the vehicle flew back to the abort point.

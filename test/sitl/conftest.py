@@ -1,4 +1,5 @@
-"""One ArduPilot Copter SITL for the whole session, and landing graphs on it.
+"""
+One ArduPilot Copter SITL for the whole session, and landing graphs on it.
 
 The SITL is found the way docs/interface.md says (``$ARDUPILOT_SITL``, else
 ``arducopter`` on PATH); without one every test here is skipped with the reason.
@@ -61,7 +62,10 @@ def ros_context():
 
 @pytest.fixture
 def make_graph(rig, ros_context):
-    """``make_graph(scenario='ivb_impulse', mode='otsa', url=None, **kw)`` -> SitlGraph.
+    """
+    Return a factory of SitlGraphs on the session's SITL.
+
+    ``make_graph(scenario='ivb_impulse', mode='otsa', url=None, **kw)`` -> SitlGraph.
 
     The SITL serves one client on SERIAL0 at a time: close a graph (``graph.close()``)
     before making the next one in the same test.

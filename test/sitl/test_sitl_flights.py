@@ -1,4 +1,5 @@
-"""Flights on a real ArduPilot Copter SITL over real MAVLink (TCP on 127.0.0.1).
+"""
+Flights on a real ArduPilot Copter SITL over real MAVLink (TCP on 127.0.0.1).
 
 The graph is the one ``landing_sim --autopilot sitl`` flies (SitlGraph): the
 autopilot's own GUIDED mode, position controller, EKF3, land detector and arming
@@ -25,7 +26,7 @@ _IVB: dict = {}
 
 @pytest.fixture
 def ivb_flights(make_graph):
-    """The paper's IV-B impulse flown with OTSA (on_done land) and NOA (on_done disarm)."""
+    """Fly the paper's IV-B impulse with OTSA (on_done land) and NOA (on_done disarm)."""
     if not _IVB:
         for mode, on_done in (('otsa', 'land'), ('noa', 'disarm')):
             graph = make_graph('ivb_impulse', mode, on_done=on_done)
