@@ -24,6 +24,7 @@ import numpy as np
 from pymavlink import mavutil
 
 from dmp_otsa_ros.mavlink.protocol import mode_number
+from dmp_otsa_ros.mavlink.setpoint import MASK_POS_VEL_YAW, Setpoint, position_target
 
 __all__ = ['PAPER_MASS', 'enu_accel_to_body_frd', 'wind_from_bearing_deg', 'GroundStation']
 
@@ -164,6 +165,12 @@ class GroundStation:
         self._send(mav.MAVLink_set_mode_message(self.target[0],
                                                 mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
                                                 mode_number(name)))
+
+    def goto(self, position_enu: Sequence[float], yaw_enu: float) -> None:
+        """Send a GUIDED position target (ENU m, zero velocity), as a GCS's "fly here"."""
+        sp = Setpoint(np.asarray(position_enu, dtype=float), np.zeros(3), np.zeros(3),
+                      float(yaw_enu))
+        self._send(position_target(sp, 0, *self.target, MASK_POS_VEL_YAW))
 
     def rc_override(self, roll: int = 1500, pitch: int = 1500, throttle: int = 1500,
                     yaw: int = 1500) -> None:

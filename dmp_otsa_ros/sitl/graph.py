@@ -67,6 +67,7 @@ SITL_TOPICS['vehicle/event'] = (String, qos.TELEMETRY_QOS, lambda m: [m.data], [
 EKF_TIMEOUT = 150.0        # s: the EKF reports a position after ~40-55 s
 TAKEOFF_TIMEOUT = 90.0     # s: retries while arming is refused (EKF still settling)
 SETTLE_TIME = 2.0          # s of hover before the maneuver
+REPOSITION_TIMEOUT = 40.0  # s to fly to the scenario's start after the take-off
 AFTER_DONE_TIMEOUT = 40.0  # s for the on_done landing to end disarmed
 WIND_UPDATE_PERIOD = 1.0   # s between SIM_WIND_SPD / SIM_WIND_DIR updates (eq. 28-29)
 
@@ -294,6 +295,34 @@ class SitlGraph:
             self.say(f'take-off refused ({message}); retrying')
             self.spin_for(3.0)
 
+    def reposition(self, timeout: float = REPOSITION_TIMEOUT) -> None:
+        """
+        Fly to the scenario's start (a GCS target in GUIDED) and settle there.
+
+        A second flight takes off where the first landed: without this it would start
+        its maneuver from above the pad. RuntimeError if not there within ``timeout``.
+        """
+        sc = self.scenario
+        goal = np.asarray(sc.vehicle_start, dtype=float)
+        marks = {'next': 0.0}
+
+        def send():
+            if time.monotonic() >= marks['next']:
+                marks['next'] = time.monotonic() + 0.5
+                self.gcs.goto(goal, sc.vehicle_yaw)
+
+        def there():
+            row = self.latest('vehicle/odometry')
+            return row is not None and np.linalg.norm(np.array(row[1:4]) - goal) < 0.05 \
+                and np.linalg.norm(row[8:11]) < 0.05
+        p = self.bridge_position()
+        if p is not None and np.linalg.norm(p - goal) < 0.05:
+            return
+        self.say(f'flying to the start {np.round(goal, 2).tolist()} m')
+        if not self.spin_until(there, timeout, send):
+            raise RuntimeError(f'did not reach the start {goal.tolist()} within {timeout:g} s '
+                               f'(at {np.round(self.bridge_position(), 2).tolist()})')
+
     def start_maneuver(self, tries: int = 3) -> tuple:
         """planner/start; a refusal (e.g. data stale after a stall) is retried after 1 s."""
         for k in range(tries):
@@ -359,6 +388,7 @@ class SitlGraph:
         if winds:
             self._apply_wind(0.0)
         self.takeoff()
+        self.reposition()
         self.spin_for(SETTLE_TIME)
         if sc.trigger.type == 'time':
             self.say(f'hovering {sc.trigger.time:g} s before the start (scenario trigger)')

@@ -26,7 +26,11 @@ its own thread, with a simulated vehicle:
 * MAVLink 2 signing: with a key, only signed messages are accepted (unsigned
   RADIO_STATUS and RADIO excepted, as ArduPilot does on every port but USB) and
   everything sent is signed;
-* VISION_POSITION_ESTIMATE recorded.
+* VISION_POSITION_ESTIMATE recorded;
+* as the real SITL does (docs/sitl.md), with ``ekf_delay`` > 0: no
+  LOCAL_POSITION_NED at all and arming refused (MAV_RESULT_FAILED and a
+  "PreArm: Need Position Estimate" STATUSTEXT) until EKF3 has a position,
+  ``ekf_delay`` s after the start (about 40 s on ArduPilot SITL; 0 by default).
 
 The vehicle is the project's simulator (:mod:`dmp_otsa_ros.sim`): the
 :class:`~dmp_otsa_ros.sim.quadrotor.Quadrotor` airframe under the
@@ -146,7 +150,8 @@ class FakeArduCopter:
     """
 
     def __init__(self, key: bytes | None = None, position=(0.0, 0.0, 0.0), yaw=0.0,
-                 rate_hz: float = 250.0, system_id: int = 1, component_id: int = 1):
+                 rate_hz: float = 250.0, system_id: int = 1, component_id: int = 1,
+                 ekf_delay: float = 0.0):
         self.conn = open_connection(FcuUrl('udpin:127.0.0.1:0', 0, 'udpin'), system_id,
                                     component_id)
         if key is not None:
@@ -178,6 +183,7 @@ class FakeArduCopter:
         self._disarm_timer_start = None
         self._clients_seen = 0
         self._t0 = time.monotonic()
+        self.ekf_delay = float(ekf_delay)     # s until EKF3 reports a position
         self._running = True
         self._thread = threading.Thread(target=self._run, name='fake-ardupilot', daemon=True)
         self._thread.start()
@@ -296,6 +302,10 @@ class FakeArduCopter:
                 if self.armed:
                     return mav.MAV_RESULT_ACCEPTED
                 if not self.landed:
+                    return mav.MAV_RESULT_FAILED
+                if not self.ekf_ready:
+                    self.conn.mav.send(mav.MAVLink_statustext_message(
+                        mav.MAV_SEVERITY_CRITICAL, b'PreArm: Need Position Estimate'))
                     return mav.MAV_RESULT_FAILED
                 self.armed = True
                 self._disarm_timer_start = now
@@ -430,9 +440,16 @@ class FakeArduCopter:
             return mav.MAV_LANDED_STATE_LANDING
         return mav.MAV_LANDED_STATE_IN_AIR
 
+    @property
+    def ekf_ready(self) -> bool:
+        """Tell whether EKF3 has a position yet (``ekf_delay`` s after the start)."""
+        return time.monotonic() - self._t0 >= self.ekf_delay
+
     def _stream(self, now):
         due = {0: 1.0}
         due.update(self.intervals)
+        if not self.ekf_ready:
+            due.pop(mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED, None)
         for msg_id, period in due.items():
             if now < self._next_send.get(msg_id, 0.0):
                 continue

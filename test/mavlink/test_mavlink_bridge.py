@@ -367,3 +367,23 @@ def test_pilot_takeover_not_undone_by_the_old_maneuver(peer, make_bridge):
     assert not rec.bridge.status().guided
     assert rec.bridge.gate.state.value == 'INTERRUPTED'
     assert any('LANDING -> ABORTED: still interrupted' in t for t in rec.texts())
+
+
+def test_takeoff_refused_until_the_ekf_has_a_position(make_bridge):
+    # ArduPilot SITL streams no LOCAL_POSITION_NED (and refuses to arm) until EKF3 has a
+    # position, ~40 s after boot (docs/sitl.md); the fake does the same for ekf_delay s.
+    peer = FakeArduCopter(ekf_delay=1.5)
+    try:
+        rec = make_bridge(peer)
+        assert rec.run_until(lambda: rec.bridge.link.up, 3.0), rec.events
+        early = rec.bridge.takeoff(1.0)
+        assert early.done.is_set() and not early.ok
+        assert 'no fresh LOCAL_POSITION_NED' in early.message
+        assert not rec.odometry and not peer.armed
+        assert rec.run_until(lambda: rec.odometry, 5.0), 'no odometry once the EKF is ready'
+        proc = rec.bridge.takeoff(1.0)
+        assert rec.run_until(lambda: proc.done.is_set(), 20.0), rec.events
+        assert proc.ok, proc.message
+        assert peer.armed and peer.vehicle.position[2] > 0.9
+    finally:
+        peer.close()

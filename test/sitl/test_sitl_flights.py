@@ -64,6 +64,7 @@ def test_on_done_land_and_disarm_end_disarmed_on_the_ground(ivb_flights):
 def _start_landing(graph):
     graph.wait_for_position()
     graph.takeoff()
+    graph.reposition()
     graph.spin_for(2.0)
     ok, message = graph.start_maneuver()
     assert ok, message
