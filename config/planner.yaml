@@ -25,6 +25,7 @@ planner_node:
     # Safety the paper does not have
     tau_max: 60.0          # s, a larger tau ends the maneuver as CEILING (abort)
     duration_max: 120.0    # s, a longer maneuver ends as CEILING (abort)
+    max_step: 0.1          # s, the most one late tick integrates; a longer gap pauses the maneuver
     yaw_mode: "hold"       # "hold" the start yaw, or turn to the "pad" heading
     # planner_node (the supervisor around the core; see README "planner_node")
     trigger: "service"        # "service": start on planner/start; "radius": when the pad comes within trigger_radius

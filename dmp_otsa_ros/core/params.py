@@ -169,6 +169,10 @@ _SPECS: Sequence[ParamSpec] = (
     ParamSpec('duration_max', 120.0, 'float',
               'ceiling: a maneuver longer than this ends with outcome CEILING', 0.1, 1.0e5,
               unit='s'),
+    ParamSpec('max_step', 0.1, 'float',
+              'the longest time one tick integrates (at least 1 / rate_hz); the rest of a '
+              'longer gap (a stalled machine, a clock jump) pauses the maneuver instead of '
+              'jumping the setpoint', 0.001, 1.0, unit='s'),
     ParamSpec('yaw_mode', 'hold', 'choice',
               "'hold': keep the yaw of the start; 'pad': turn smoothly to the pad's heading",
               choices=('hold', 'pad')),
@@ -209,6 +213,7 @@ class PlannerParams:
     demo_ts_ratio: float = _default('demo_ts_ratio')
     tau_max: float = _default('tau_max')
     duration_max: float = _default('duration_max')
+    max_step: float = _default('max_step')
     yaw_mode: str = _default('yaw_mode')
 
     def __post_init__(self):

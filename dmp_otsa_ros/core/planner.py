@@ -15,8 +15,16 @@ late tick integrates the real elapsed time accurately) does, in this order:
    new ``z`` moves ``y``), then the phase by eq. 20, exactly over the sub-step.
 
 The velocity setpoint is ``z / tau`` and the acceleration setpoint is the change
-of that velocity over the step divided by dt: the true time derivative of the
-velocity output, including the ``-z tau' / tau^2`` part when tau changes.
+of that velocity over the step divided by the integrated time: the true time
+derivative of the velocity output, including the ``-z tau' / tau^2`` part when tau
+changes.
+
+Stalls. Any ``dt > 0`` is accepted, but one step integrates at most
+``max(max_step, 1 / rate_hz)`` seconds of the maneuver (:attr:`LandingPlanner.max_step`);
+the rest of a longer gap is not flown: the maneuver pauses. A tick that comes
+2 s late therefore moves the setpoint by what the DMP does in ``max_step``, never
+by two seconds of flight in one jump, and whether a stall is a fault is decided
+by the data timeouts of :mod:`dmp_otsa_ros.core.supervisor`, not here.
 """
 
 from __future__ import annotations
@@ -33,10 +41,7 @@ from .params import PlannerParams
 from .scaling import TemporalScaling
 from .trajectory import LandingTrajectory
 
-__all__ = ['Outcome', 'PlannerStep', 'LandingPlanner', 'MAX_DT']
-
-#: The longest step the planner integrates (s); a longer gap is a fault upstream.
-MAX_DT = 1.0
+__all__ = ['Outcome', 'PlannerStep', 'LandingPlanner']
 
 
 class Outcome(str, Enum):
@@ -59,8 +64,9 @@ class PlannerStep:
     tau: float                # temporal scaling (s)
     tau_g: float              # its target (s)
     error: float              # filtered tracking error e_t (m)
-    time: float               # since start (s)
+    time: float               # since start (s): the integrated maneuver time
     outcome: Outcome
+    integrated: float = 0.0   # s of this step's dt integrated (dt, or max_step if shorter)
 
 
 def _vec3(name: str, value) -> list:
@@ -109,6 +115,8 @@ class LandingPlanner:
                                        p.alpha_e, p.tau_g_min, p.tau_g_max, p.rate_hz,
                                        error_adaptation=p.mode == 'otsa')
         self._substep = 1.0 / p.rate_hz
+        #: the longest time one step integrates (s): max_step, at least one period
+        self.max_step = max(p.max_step, self._substep)
         self.outcome = None
         self.running = False
         self.s = self.tau = self.time = 0.0
@@ -155,8 +163,9 @@ class LandingPlanner:
         """
         if self.outcome is None:
             raise RuntimeError('step() before start(): no maneuver is running')
-        if not (isinstance(dt, (int, float)) and 0.0 < dt <= MAX_DT):
-            raise ValueError(f'dt = {dt!r} s is out of range: allowed (0, {MAX_DT}]')
+        if not (isinstance(dt, (int, float)) and 0.0 < dt < math.inf):
+            raise ValueError(f'dt = {dt!r} s is out of range: allowed a finite dt > 0')
+        dt = min(float(dt), self.max_step)     # a longer gap pauses the maneuver (module doc)
         ys = _vec3('measured_position', measured_position)
         g = _vec3('goal', goal)
         gd = _vec3('goal_velocity', goal_velocity)
@@ -194,7 +203,7 @@ class LandingPlanner:
             self.running = self.outcome is Outcome.RUNNING
         return PlannerStep(np.array(y), np.array(v), np.array(acc), self._yaw(goal_yaw), s,
                            tau, self.scaling.tau_g, self.scaling.error, self.time,
-                           self.outcome)
+                           self.outcome, dt)
 
     def _yaw(self, goal_yaw) -> float:
         """Hold the start yaw, or turn with the phase to the pad's heading."""

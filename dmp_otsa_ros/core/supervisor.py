@@ -22,8 +22,9 @@ States
 ``DONE``
     The phase reached ``s_end``. The final hold follows the pad: position =
     the pad's (extrapolated to now), velocity = the pad's, acceleration 0, yaw
-    held. If the pad estimate (or the vehicle odometry) is lost, the hold
-    freezes at the last setpoint with zero velocity.
+    held. If the pad estimate (or the vehicle odometry) is lost, or the pad
+    estimate jumps by more than ``max_goal_jump``, the hold freezes at the last
+    setpoint with zero velocity (and stays frozen until the next maneuver).
 ``ABORTED``
     Stopped by :meth:`Supervisor.abort` (``planner/abort``), stale or lost
     vehicle or goal data, a pad estimate that jumps by more than
@@ -41,6 +42,36 @@ States
 Data count as lost when :meth:`tick` finds them older than the timeout on two
 consecutive ticks: an executor that stalls runs the overdue timer before the
 messages waiting in its queue, and one tick later those have been taken.
+
+Pad jumps (a new pad estimate further than ``max_goal_jump`` from the
+extrapolation of the previous one), state by state: IDLE, WAITING -- nothing is
+commanded, the new estimate is taken (a maneuver starts from the vehicle, so no
+setpoint steps); LANDING -- abort; DONE while following the pad -- freeze the hold
+at the last setpoint (state stays DONE); DONE frozen, ABORTED -- the hold does not
+depend on the pad (the ``above_pad`` target is fixed at the abort): nothing
+changes. :attr:`Supervisor.goal_jumps` counts them all.
+
+Setpoint gate: no setpoint is published while ``vehicle/guided`` is false (the
+MAVLink bridge does not forward them). A graph without a ``vehicle/guided``
+publisher (the simulated one) is never gated: until the first message the
+value is unknown and counts as guided. With ``abort_on_mode_change`` (default),
+``vehicle/guided`` false or ``vehicle/mode`` leaving ``guided_mode`` also aborts a
+LANDING and *releases* the hold of a DONE or ABORTED maneuver: its setpoints stop
+for good and come back only with a new :meth:`Supervisor.start`, so a pilot
+take-over is never undone by the old maneuver's hold. With it false, a LANDING
+goes on (unpublished while not guided) and resumes publishing when guided again.
+
+Time. One rule for stalls: data are lost only by the timeouts above (two
+consecutive ticks), whatever the gap between ticks; one tick integrates at most
+``max(max_step, 1 / rate_hz)`` s of the maneuver, so after a long stall that the
+timeouts allow the maneuver pauses instead of jumping (the ``above_pad`` hold path
+obeys the same bound). The clock going back aborts a LANDING; data that arrived
+"in the future" of the current time (the clock went back) count as stale until
+new data arrive. Out of order: a message stamped before the last accepted one
+of its topic is dropped (:attr:`Supervisor.dropped`), unless the last one is
+already stale (a restarted source). Implausible values (a position beyond
+:data:`MAX_ABS_POSITION` from the map origin, a speed above :data:`MAX_SPEED`) are
+bad input like non-finite ones.
 
 DONE and ABORTED stay until :meth:`Supervisor.start` begins a new maneuver
 (from fresh data). The radius trigger fires only from WAITING; after DONE or
@@ -65,7 +96,13 @@ from .planner import LandingPlanner, Outcome
 from .trajectory import min_jerk
 
 __all__ = ['State', 'SUPERVISOR_PARAM_SPECS', 'SupervisorParams', 'Command', 'Tick',
-           'Supervisor']
+           'Supervisor', 'MAX_ABS_POSITION', 'MAX_SPEED']
+
+#: A vehicle or pad position further than this from the map origin (m, any axis) is
+#: not a measurement of a landing: refused as bad input.
+MAX_ABS_POSITION = 1.0e4
+#: A vehicle or pad speed above this (m/s) is refused as bad input.
+MAX_SPEED = 100.0
 
 
 class State(str, Enum):
@@ -166,19 +203,27 @@ _ZERO = np.zeros(3)
 
 
 class _Hold:
-    """A static hold, or a minimum-jerk path from ``start`` to ``target`` then a hold."""
+    """A static hold, or a minimum-jerk path from ``start`` to ``target`` then a hold.
 
-    def __init__(self, t0: float, start, target, yaw: float, speed: float):
-        self.t0, self.yaw = t0, yaw
+    The path runs on its own clock: each call advances it by the elapsed time,
+    at most ``max_step`` and never backwards, so a clock jump pauses it.
+    """
+
+    def __init__(self, t0: float, start, target, yaw: float, speed: float,
+                 max_step: float = 0.1):
+        self.yaw, self.max_step = yaw, max_step
+        self._now, self._elapsed = t0, 0.0
         self.start = np.array(start, dtype=float)
         self.delta = np.array(target, dtype=float) - self.start
         distance = float(np.linalg.norm(self.delta))
         self.duration = 1.875 * distance / speed if distance > 1e-6 else 0.0  # max q' = 1.875
 
     def at(self, now: float) -> Command:
+        self._elapsed += min(max(now - self._now, 0.0), self.max_step)
+        self._now = now
         if self.duration <= 0.0:
             return Command(self.start + self.delta, _ZERO.copy(), _ZERO.copy(), self.yaw)
-        q, dq, ddq = min_jerk((now - self.t0) / self.duration)
+        q, dq, ddq = min_jerk(self._elapsed / self.duration)
         t = self.duration
         return Command(self.start + self.delta * float(q), self.delta * float(dq) / t,
                        self.delta * float(ddq) / t ** 2, self.yaw)
@@ -206,47 +251,91 @@ class Supervisor:
         self._hold: Optional[_Hold] = None
         self._follow_pad = False
         self._events: list = []
+        self._stamps = {}                     # topic -> header stamp (s) of the last accepted
+        self._dropping = set()                # topics whose last message was dropped
+        #: topic -> messages dropped as out of order (stamped before the last accepted)
+        self.dropped = {'vehicle/odometry': 0, 'goal/odometry': 0}
+        self.goal_jumps = 0                   # pad estimate jumps > max_goal_jump, any state
+        self.late_steps = 0                   # ticks whose gap exceeded the planner's max_step
 
     # -- inputs ---------------------------------------------------------------------------
 
-    def on_vehicle(self, now: float, position, velocity, yaw: float) -> None:
-        """Take vehicle odometry (position m, velocity m/s world, yaw rad) arrived at ``now``."""
-        data = self._checked(now, 'vehicle/odometry', position, velocity, yaw)
+    def on_vehicle(self, now: float, position, velocity, yaw: float,
+                   stamp: Optional[float] = None) -> None:
+        """Take vehicle odometry (position m, velocity m/s world, yaw rad) arrived at ``now``.
+
+        ``stamp`` (s, the message's header) orders the messages (module doc).
+        """
+        data = self._checked(now, 'vehicle/odometry', position, velocity, yaw, stamp,
+                             self._vehicle, self.params.vehicle_timeout)
         if data is not None:
             self._vehicle = (now,) + data
 
-    def on_goal(self, now: float, position, velocity, yaw: float) -> None:
+    def on_goal(self, now: float, position, velocity, yaw: float,
+                stamp: Optional[float] = None) -> None:
         """Take the pad estimate (position m, velocity m/s, yaw rad) that arrived at ``now``."""
-        data = self._checked(now, 'goal/odometry', position, velocity, yaw)
+        data = self._checked(now, 'goal/odometry', position, velocity, yaw, stamp, self._goal,
+                             self.params.goal_timeout)
         if data is None:
             return
-        if self.state is State.LANDING:
+        if self._goal is not None:
             jump = float(np.linalg.norm(data[0] - self._goal_now(now)[0]))
             if jump > self.params.max_goal_jump:
-                self._abort(now, f'goal/odometry jumped {jump:.2f} m (max_goal_jump '
-                            f'{self.params.max_goal_jump:g} m)')
+                self._goal_jump(now, f'goal/odometry jumped {jump:.2f} m (max_goal_jump '
+                                f'{self.params.max_goal_jump:g} m)')
         self._goal = (now,) + data
 
+    def _goal_jump(self, now: float, what: str) -> None:
+        """A pad estimate jump: what it does depends on the state (module doc)."""
+        self.goal_jumps += 1
+        if self.state is State.LANDING:
+            self._abort(now, what)
+        elif self.state is State.DONE and self._follow_pad:
+            self._freeze(now, what)
+
     def on_mode(self, now: float, mode: str) -> None:
-        """Take the vehicle's flight mode; leaving ``guided_mode`` while LANDING aborts."""
+        """Take the vehicle's flight mode; leaving ``guided_mode`` aborts or releases (doc)."""
         self.mode = str(mode).strip().upper()
         p = self.params
-        if p.abort_on_mode_change and self.state is State.LANDING and self.mode != p.guided_mode:
-            self._abort(now, f'pilot take-over: vehicle mode is {self.mode}, not '
-                        f'{p.guided_mode}')
+        if p.abort_on_mode_change and self.mode != p.guided_mode:
+            self._taken_over(now, f'pilot take-over: vehicle mode is {self.mode}, not '
+                             f'{p.guided_mode}')
 
     def on_guided(self, now: float, guided: bool) -> None:
-        """Take ``vehicle/guided`` (the bridge forwards our setpoints); false aborts a landing."""
+        """Take ``vehicle/guided`` (the bridge forwards our setpoints); false gates them (doc)."""
         self.guided = bool(guided)
-        if self.params.abort_on_mode_change and self.state is State.LANDING and not self.guided:
-            self._abort(now, 'the bridge stopped forwarding setpoints (vehicle/guided false)')
+        if self.params.abort_on_mode_change and not self.guided:
+            self._taken_over(now, 'the bridge stopped forwarding setpoints (vehicle/guided '
+                             'false)')
+
+    def _taken_over(self, now: float, why: str) -> None:
+        """Someone else commands the vehicle: abort a LANDING, release any hold for good."""
+        if self.state is State.LANDING:
+            self._abort(now, why)
+        if self.state in (State.DONE, State.ABORTED) and (self._hold is not None
+                                                          or self._follow_pad):
+            self._hold, self._follow_pad = None, False
+            self._events.append(f'{self.state.value}: {why}; hold released, no setpoints '
+                                'until a new maneuver')
+
+    @property
+    def forwarding(self) -> bool:
+        """False while vehicle/guided says the bridge does not forward setpoints."""
+        return self.guided is not False
+
+    def fail(self, now: float, reason: str) -> None:
+        """An internal error: ABORTED with no hold (nothing more is published)."""
+        self.aborted_at = now
+        self._hold, self._follow_pad, self._pending = None, False, None
+        self._set(State.ABORTED, f'internal error: {reason}')
 
     def on_bad_input(self, now: float, what: str) -> None:
         """Note a message that could not be used (non-finite, wrong frame): abort if LANDING."""
         if self.state is State.LANDING:
             self._abort(now, f'bad input: {what}')
 
-    def _checked(self, now, topic, position, velocity, yaw):
+    def _checked(self, now, topic, position, velocity, yaw, stamp, last, timeout):
+        """(position, velocity, yaw) if usable; else None (bad input noted, or dropped)."""
         p = np.asarray(position, dtype=float)
         v = np.asarray(velocity, dtype=float)
         finite = p.shape == (3,) and v.shape == (3,) and bool(
@@ -255,6 +344,23 @@ class Supervisor:
             self.on_bad_input(now, f'{topic} is not finite or not 3-D '
                               f'({p.tolist()}, {v.tolist()}, {yaw!r})')
             return None
+        if float(np.max(np.abs(p))) > MAX_ABS_POSITION or float(np.linalg.norm(v)) > MAX_SPEED:
+            self.on_bad_input(now, f'{topic} is implausible: position {p.tolist()} m, velocity '
+                              f'{v.tolist()} m/s (allowed |x|, |y|, |z| <= {MAX_ABS_POSITION:g}'
+                              f' m, speed <= {MAX_SPEED:g} m/s)')
+            return None
+        if stamp is not None:
+            before = self._stamps.get(topic)
+            fresh = last is not None and 0.0 <= now - last[0] <= timeout
+            if before is not None and stamp < before and fresh:
+                if topic not in self._dropping:     # one note per run of dropped messages
+                    self._events.append(f'{topic} out of order: stamp {stamp:.6f} s before '
+                                        f'the last accepted {before:.6f} s; dropped')
+                self._dropping.add(topic)
+                self.dropped[topic] += 1
+                return None
+            self._stamps[topic] = stamp
+            self._dropping.discard(topic)
         return p, v, float(yaw)
 
     # -- freshness ----------------------------------------------------------------------
@@ -269,6 +375,9 @@ class Supervisor:
             age = now - data[0]
             if age > timeout:
                 return f'{name} lost: none for {age:.2f} s (timeout {timeout:g} s)'
+            if age < 0.0:
+                return (f'{name} arrived {-age:.3f} s after the current time (the clock went '
+                        'back): stale until new data arrive')
         return None
 
     def _goal_now(self, now: float) -> Tuple[np.ndarray, np.ndarray, float]:
@@ -318,14 +427,16 @@ class Supervisor:
 
     def _abort(self, now: float, reason: str) -> None:
         self.aborted_at = now
-        commanding = self.state in (State.LANDING, State.DONE)
+        commanding = self.state is State.LANDING or (
+            self.state is State.DONE and (self._follow_pad or self._hold is not None))
         self._follow_pad = False
         if commanding:
             yaw = self._last.yaw if self._last is not None else self._vehicle[3]
             here = self._vehicle[1]
             if self.params.hold == 'above_pad' and self._goal is not None:
                 target = self._goal_now(now)[0] + np.array([0.0, 0.0, self.params.hold_height])
-                self._hold = _Hold(now, here, target, yaw, self.params.hold_speed)
+                self._hold = _Hold(now, here, target, yaw, self.params.hold_speed,
+                                   self.planner.max_step)
             else:
                 self._hold = _Hold(now, here, here, yaw, 1.0)
         else:
@@ -390,10 +501,12 @@ class Supervisor:
         command = None
         if self.state is State.LANDING:
             command = self._last
-        elif self.state is State.DONE:
+        elif self.state is State.DONE and (self._follow_pad or self._hold is not None):
             command = self._done_hold(now, stale)
         elif self.state is State.ABORTED and self._hold is not None:
             command = self._last = self._hold.at(now)
+        if not self.forwarding:          # the bridge does not forward: publish nothing
+            command = None
         return Tick(self.state, command, s, tau, self.pop_events())
 
     def _auto_start(self, now: float) -> None:
@@ -413,12 +526,15 @@ class Supervisor:
                 g, gv, _ = self._goal_now(now)
                 self._last = Command(g, gv.copy(), _ZERO.copy(), self._last.yaw)
                 return self._last
-            self._follow_pad = False
-            self._hold = _Hold(now, self._last.position, self._last.position, self._last.yaw,
-                               1.0)
-            self._events.append(f'DONE: {lost}; holding at the last setpoint')
+            self._freeze(now, lost)
         self._last = self._hold.at(now)
         return self._last
+
+    def _freeze(self, now: float, why: str) -> None:
+        """DONE: stop following the pad; hold still at the last setpoint."""
+        self._follow_pad = False
+        self._hold = _Hold(now, self._last.position, self._last.position, self._last.yaw, 1.0)
+        self._events.append(f'DONE: {why}; holding at the last setpoint')
 
     def _step(self, now: float):
         dt = now - self._last_step
@@ -436,6 +552,10 @@ class Supervisor:
             self._abort(now, f'planner refused the step: {exc}')
             return None, None
         self._last_step = now
+        if out.integrated < dt:
+            self.late_steps += 1
+            self._events.append(f'tick {dt:.3f} s after the last: integrated {out.integrated:g}'
+                                ' s of it (max_step); the maneuver paused for the rest')
         self._last = Command(out.position, out.velocity, out.acceleration, out.yaw)
         if out.outcome is Outcome.DONE:
             self._follow_pad = True

@@ -10,7 +10,8 @@ Topics (QoS from :mod:`dmp_otsa_ros.ros.qos`)
          ``vehicle/mode`` (std_msgs/String), ``vehicle/guided`` (std_msgs/Bool), both
          STATE_SUB_QOS and optional (mavlink_bridge_node publishes them)
     out: ``planner/setpoint`` (MultiDOFJointTrajectory, SETPOINT_QOS) every tick in
-         LANDING, DONE and ABORTED-with-hold; ``planner/state`` (String,
+         LANDING, DONE and ABORTED-with-hold, never while ``vehicle/guided`` is false
+         (no ``vehicle/guided`` publisher: never gated); ``planner/state`` (String,
          STATE_PUB_QOS) on every change and at 1 Hz; ``planner/phase``,
          ``planner/tau`` (Float64, TELEMETRY_QOS) every LANDING tick.
 Services: ``planner/start``, ``planner/abort`` (std_srvs/Trigger).
@@ -18,6 +19,10 @@ Parameters: every planner parameter of INTERFACE.md (PLANNER_PARAM_SPECS) and th
 supervisor's (SUPERVISOR_PARAM_SPECS), with descriptors and ranges; an
 out-of-range value is refused at start-up (ValueError naming it) and at runtime;
 accepted changes while LANDING are deferred to the next maneuver (logged).
+
+Failure: an exception in the tick (or, under :func:`~dmp_otsa_ros.ros.spin.run_node`,
+in any callback) stops the setpoints for good, publishes ABORTED and refuses
+``planner/start``; run_node logs the traceback at FATAL and exits with status 2.
 """
 
 from __future__ import annotations
@@ -67,6 +72,7 @@ class PlannerNode(Node):
         self.create_service(Trigger, 'planner/start', self._on_start)
         self.create_service(Trigger, 'planner/abort', self._on_abort)
         self._state_sent = None
+        self.failed = None            # why the tick raised (no more setpoints), or None
         self._setpoint = None         # the setpoint message, filled again every tick
         self._rate = self.supervisor.planner_params.rate_hz
         self._timer = self.create_timer(1.0 / self._rate, self._tick)
@@ -96,7 +102,7 @@ class PlannerNode(Node):
             self.supervisor.on_bad_input(now, f'{topic}: {exc}')
             self._sync()
             return
-        sink(now, data.position, data.velocity, data.yaw)
+        sink(now, data.position, data.velocity, data.yaw, stamp=data.stamp)
         self._sync()
 
     def _on_mode(self, msg: String) -> None:
@@ -108,7 +114,11 @@ class PlannerNode(Node):
         self._sync()
 
     def _on_start(self, request, response):
-        response.success, response.message = self.supervisor.start(self._now())
+        if self.failed is not None:
+            response.success, response.message = False, f'refused: the planner failed ' \
+                f'({self.failed}); restart planner_node'
+        else:
+            response.success, response.message = self.supervisor.start(self._now())
         self.get_logger().info(f'planner/start: {response.message}')
         self._sync()
         return response
@@ -126,6 +136,36 @@ class PlannerNode(Node):
     # -- outputs --------------------------------------------------------------------------
 
     def _tick(self) -> None:
+        """One planner tick; an exception leaves the vehicle safe, then propagates.
+
+        Safe: the supervisor is ABORTED with no hold (nothing more is published, the
+        autopilot's own timeout holds the vehicle), ABORTED goes out on
+        ``planner/state`` if the middleware still works, and :func:`run_node` logs
+        the traceback and exits non-zero.
+        """
+        if self.failed is not None:
+            return
+        try:
+            self._tick_once()
+        except Exception as exc:
+            self._fail(f'{type(exc).__name__} in the planner tick: {exc}')
+            raise
+
+    def on_fatal(self, exc: BaseException) -> None:
+        """run_node's hook when any callback raised: the same safe state as a failed tick."""
+        if self.failed is None:
+            self._fail(f'{type(exc).__name__}: {exc}')
+
+    def _fail(self, reason: str) -> None:
+        self.failed = reason
+        self.destroy_timer(self._timer)
+        self.supervisor.fail(self._now(), reason)
+        try:
+            self._sync()
+        except Exception as exc:        # the middleware itself may be what failed
+            self.get_logger().error(f'could not publish ABORTED after the failure: {exc}')
+
+    def _tick_once(self) -> None:
         now = self.get_clock().now()
         tick = self.supervisor.tick(now.nanoseconds * 1e-9)
         self._log(tick.events)
@@ -149,7 +189,7 @@ class PlannerNode(Node):
         if self.supervisor.state is not self._state_sent:
             self._publish_state()
         rate = self.supervisor.planner_params.rate_hz
-        if rate != self._rate:
+        if rate != self._rate and self.failed is None:
             self.destroy_timer(self._timer)
             self._rate = rate
             self._timer = self.create_timer(1.0 / rate, self._tick)
@@ -173,7 +213,7 @@ class PlannerNode(Node):
 
 
 def main(args=None):
-    """Run planner_node until shutdown; exit status 1 on a refused parameter."""
+    """Run planner_node until shutdown; exit status 1 on a refused parameter, 2 on a crash."""
     return run_node(PlannerNode, 'planner_node', args)
 
 

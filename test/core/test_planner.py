@@ -129,6 +129,25 @@ def test_late_tick_integrates_the_real_elapsed_time(otsa):
     assert np.linalg.norm(otsa.reference - ref) < 1e-3
 
 
+def test_a_long_gap_integrates_at_most_max_step_and_the_maneuver_pauses():
+    p = LandingPlanner(PlannerParams(max_step=0.1))
+    p.start(START, GOAL)
+    for _ in range(300):
+        last = p.step(DT, p.reference, GOAL, ZERO)
+    late = p.step(5.0, p.reference, GOAL, ZERO)              # a 5 s stall: 0.1 s of it flown
+    assert late.integrated == pytest.approx(0.1) and late.time == pytest.approx(3.1)
+    speed = max(np.linalg.norm(last.velocity), np.linalg.norm(late.velocity))
+    assert np.linalg.norm(late.position - last.position) <= speed * 0.1 + 1e-6
+    assert np.all(np.isfinite(late.acceleration))
+    while p.running:                                         # and it still lands
+        out = p.step(DT, p.reference, GOAL, ZERO)
+    assert out.outcome is Outcome.DONE and np.linalg.norm(out.position - GOAL) < 0.01
+    slow = LandingPlanner(PlannerParams(rate_hz=5.0, max_step=0.1))
+    slow.start(START, GOAL)
+    assert slow.max_step == pytest.approx(0.2)               # never less than one period
+    assert slow.step(0.2, START, GOAL, ZERO).integrated == pytest.approx(0.2)
+
+
 def test_distance_bounds_keep_tau_finite_when_pad_is_under_the_vehicle(otsa):
     hist = fly(otsa, START, START)
     assert hist[0].tau == pytest.approx(TAU_MIN)  # tau_g_min = ||g_d - y0_d||: tau >= tau_d
@@ -202,8 +221,8 @@ def test_yaw_holds_or_turns_to_the_pad():
 
 
 @pytest.mark.parametrize('args, match', [
-    ((0.0, START, GOAL, ZERO), r'dt = 0.0 s is out of range: allowed \(0, 1.0\]'),
-    ((2.0, START, GOAL, ZERO), r'dt = 2.0 s is out of range'),
+    ((0.0, START, GOAL, ZERO), r'dt = 0.0 s is out of range: allowed a finite dt > 0'),
+    ((math.inf, START, GOAL, ZERO), r'dt = inf s is out of range'),
     ((math.nan, START, GOAL, ZERO), r'dt = nan s'),
     ((DT, [0, math.nan, 2], GOAL, ZERO), r'measured_position = .* expected 3 finite'),
     ((DT, START, [1, 2], ZERO), r'goal = \[1, 2\] is invalid'),

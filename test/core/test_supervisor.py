@@ -211,11 +211,215 @@ def test_ceiling_aborts():
     assert sim.sup.reason.startswith('ceiling')
 
 
-def test_a_step_the_planner_refuses_aborts():
-    sim = Sim(vehicle_timeout=5.0, goal_timeout=5.0).started()
+def test_a_step_the_planner_refuses_aborts(monkeypatch):
+    sim = Sim().started()
     sim.step(5)
-    sim.step(1, dt=1.5)                          # longer than the planner's MAX_DT
+
+    def refuse(*args, **kwargs):
+        raise ValueError('measured_position = [nan] is invalid')
+    monkeypatch.setattr(sim.sup.planner, 'step', refuse)
+    tick = sim.step()
     assert sim.sup.state is State.ABORTED and 'refused the step' in sim.sup.reason
+    assert _is_hold(tick.command)
+
+
+def _stall(sim, seconds):
+    """The executor stalls: the overdue tick runs before the queued messages."""
+    sim.t += seconds
+    tick = sim.sup.tick(sim.t)
+    sim.events += tick.events
+    sim.commands.append(tick.command)
+    return tick
+
+
+def test_a_stall_shorter_than_vehicle_timeout_does_not_abort_and_pauses_the_maneuver():
+    """Hole 3: a 2 s stall with 5 s timeouts used to abort (the planner's MAX_DT = 1 s)."""
+    sim = Sim(vehicle_timeout=5.0, goal_timeout=5.0).started()
+    sim.step(60)
+    before = sim.commands[-1]
+    tick = _stall(sim, 2.0)
+    assert tick.state is State.LANDING, sim.sup.reason
+    speed = max(np.linalg.norm(before.velocity), np.linalg.norm(tick.command.velocity))
+    max_step = sim.sup.planner.max_step
+    assert np.linalg.norm(tick.command.position - before.position) <= speed * max_step + 1e-6
+    assert sim.sup.late_steps == 1 and any('paused' in e for e in sim.events)
+    assert sim.until(State.DONE)
+    assert np.linalg.norm(sim.vehicle - PAD) < 0.05
+
+
+def test_a_stall_longer_than_the_timeout_aborts_on_the_second_stale_tick():
+    sim = Sim(vehicle_timeout=0.5, goal_timeout=5.0).started()
+    sim.step(30)
+    assert _stall(sim, 2.0).state is State.LANDING      # one stale tick: not yet lost
+    assert _stall(sim, DT).state is State.ABORTED       # still nothing arrived: lost
+    assert 'vehicle/odometry lost' in sim.sup.reason
+    again = Sim(vehicle_timeout=0.5, goal_timeout=0.5).started()
+    again.step(30)
+    _stall(again, 2.0)
+    again.step(5)                                       # the queued messages came in
+    assert again.sup.state is State.LANDING
+
+
+def test_pad_jump_after_done_freezes_the_hold_instead_of_stepping_the_setpoint():
+    """Hole 2: after DONE a 1.5 m jump of the pad estimate was a 1.5 m setpoint step."""
+    sim = Sim(max_goal_jump=0.5).started()
+    assert sim.until(State.DONE)
+    sim.step(10)
+    held = sim.commands[-1].position.copy()
+    sim.pad0 = PAD + (1.5, 0.0, 0.0)
+    sim.step(50)
+    assert sim.sup.state is State.DONE
+    after = sim.commands[-50:]
+    assert all(_is_hold(c) and np.allclose(c.position, held, atol=1e-12) for c in after)
+    assert sim.sup.goal_jumps == 1
+    assert any(e.startswith('DONE: goal/odometry jumped 1.50 m') for e in sim.events)
+    small = Sim(max_goal_jump=0.5).started()            # a move within the bound is followed
+    assert small.until(State.DONE)
+    small.pad0 = PAD + (0.05, 0.0, 0.0)
+    small.step(5)
+    assert np.allclose(small.commands[-1].position, small.pad0)
+
+
+def test_pad_jumps_in_every_other_state():
+    jump = np.array([2.0, 0.0, 0.0])
+    idle = Sim()
+    idle.send_vehicle = False                           # IDLE: no vehicle odometry
+    idle.step(3)
+    idle.pad0 = PAD + jump
+    idle.step(3)
+    assert idle.sup.state is State.IDLE and idle.sup.goal_jumps == 1
+    assert all(c is None for c in idle.commands)
+    waiting = Sim()
+    waiting.step(3)
+    waiting.pad0 = PAD + jump
+    waiting.step(3)
+    assert waiting.sup.state is State.WAITING and waiting.sup.goal_jumps == 1
+    assert all(c is None for c in waiting.commands)
+    waiting.sup.start(waiting.t)                        # the new estimate is the goal
+    assert waiting.until(State.DONE)
+    assert np.linalg.norm(waiting.vehicle - (PAD + jump)) < 0.05
+    aborted = Sim(hold='above_pad', hold_height=1.0).started()
+    aborted.step(50)
+    aborted.sup.abort(aborted.t, 'test')
+    aborted.step(10)
+    aborted.pad0 = PAD + jump
+    aborted.step(1500)
+    assert aborted.sup.state is State.ABORTED and aborted.sup.goal_jumps == 1
+    assert np.allclose(aborted.commands[-1].position, PAD + (0.0, 0.0, 1.0))  # old target
+    frozen = Sim().started()                            # DONE, the hold already frozen
+    assert frozen.until(State.DONE)
+    frozen.send_goal = False
+    frozen.step(40)
+    held = frozen.commands[-1].position.copy()
+    frozen.pad0, frozen.send_goal = PAD + jump, True
+    frozen.step(20)
+    assert all(np.allclose(c.position, held) for c in frozen.commands[-20:])
+
+
+def test_clock_jumps_forward_pause_and_backward_never_step_the_setpoint():
+    sim = Sim(vehicle_timeout=0.5, goal_timeout=0.5).started()
+    sim.step(40)
+    before = sim.commands[-1]
+    tick = _stall(sim, 100.0)                           # sim time jumps 100 s forwards
+    assert tick.state is State.LANDING
+    speed = max(np.linalg.norm(before.velocity), np.linalg.norm(tick.command.velocity))
+    step = np.linalg.norm(tick.command.position - before.position)
+    assert step <= speed * sim.sup.planner.max_step + 1e-6     # 0.1 s of flight, not 100 s
+    sim.step(3)                                         # the others' data on the new time
+    assert sim.sup.state is State.LANDING
+    assert sim.until(State.DONE)
+    # DONE, the clock goes back 10 s: the data are from "the future" -> stale, hold still
+    sim.step(5)
+    held = sim.commands[-1].position.copy()
+    _stall(sim, -10.0)
+    _stall(sim, DT)
+    assert sim.sup.state is State.DONE and _is_hold(sim.commands[-1])
+    assert np.allclose(sim.commands[-1].position, held)
+    ok, message = sim.sup.start(sim.t)
+    assert not ok and 'clock went back' in message
+    # ABORTED above_pad path: a clock jump back pauses it, one forwards advances it by
+    # at most max_step, never jumps to its end
+    up = Sim(hold='above_pad', hold_height=2.0, hold_speed=0.5).started()
+    up.step(50)
+    up.sup.abort(up.t, 'test')
+    up.step(100)
+    for jump in (-5.0, DT, 50.0, DT):
+        a = up.commands[-1].position
+        b = _stall(up, jump).command.position
+        assert np.linalg.norm(b - a) <= 0.5 * up.sup.planner.max_step + 1e-9
+
+
+def test_guided_false_stops_setpoints_and_a_released_hold_never_comes_back():
+    sim = Sim().started()
+    sim.step(30)
+    sim.sup.on_guided(sim.t, False)
+    assert sim.sup.state is State.ABORTED and 'vehicle/guided false' in sim.sup.reason
+    sim.step(20)
+    sim.sup.on_guided(sim.t, True)                      # the pilot gives it back
+    sim.step(20)
+    assert all(c is None for c in sim.commands[-40:])   # the old hold is not resumed
+    ok, _ = sim.sup.start(sim.t)                        # a new maneuver publishes again
+    assert ok and sim.step().command is not None
+    done = Sim().started()
+    assert done.until(State.DONE)
+    done.sup.on_guided(done.t, False)                   # e.g. the bridge's LAND after DONE
+    done.step(10)
+    done.sup.on_guided(done.t, True)
+    done.step(10)
+    assert done.sup.state is State.DONE and all(c is None for c in done.commands[-20:])
+    assert any('hold released' in e for e in done.events)
+    mode = Sim().started()
+    assert mode.until(State.DONE)
+    mode.sup.on_mode(mode.t, 'LOITER')
+    mode.step(5)
+    mode.sup.on_mode(mode.t, 'GUIDED')
+    mode.step(5)
+    assert all(c is None for c in mode.commands[-10:])
+
+
+def test_guided_false_with_abort_on_mode_change_off_gates_but_does_not_abort():
+    sim = Sim(abort_on_mode_change=False).started()
+    sim.step(30)
+    sim.sup.on_guided(sim.t, False)
+    sim.step(10)
+    assert sim.sup.state is State.LANDING and all(c is None for c in sim.commands[-10:])
+    sim.sup.on_guided(sim.t, True)
+    assert sim.step().command is not None
+    assert sim.until(State.DONE)
+
+
+def test_out_of_order_stamps_are_dropped_unless_the_last_message_is_stale():
+    sup = Supervisor(FAST, SupervisorParams(vehicle_timeout=0.2))
+    sup.on_vehicle(10.0, Y0, np.zeros(3), 0.0, stamp=50.0)
+    sup.on_vehicle(10.01, Y0 + 1.0, np.zeros(3), 0.0, stamp=49.9)     # older: dropped
+    assert sup.dropped['vehicle/odometry'] == 1 and np.allclose(sup._vehicle[1], Y0)
+    sup.on_vehicle(10.02, Y0 + 1.0, np.zeros(3), 0.0, stamp=49.8)
+    assert sup.dropped['vehicle/odometry'] == 2
+    assert len([e for e in sup.pop_events() if 'out of order' in e]) == 1   # one note
+    sup.on_vehicle(10.03, Y0 + 2.0, np.zeros(3), 0.0, stamp=50.0)     # same stamp: taken
+    assert np.allclose(sup._vehicle[1], Y0 + 2.0)
+    sup.on_vehicle(11.0, Y0, np.zeros(3), 0.0, stamp=1.0)     # after the timeout: a restart
+    assert np.allclose(sup._vehicle[1], Y0) and sup.dropped['vehicle/odometry'] == 2
+
+
+@pytest.mark.parametrize('topic, position, velocity', [
+    ('vehicle', (1e6, 0.0, 2.0), (0.0, 0.0, 0.0)),
+    ('vehicle', (0.0, 0.0, 2.0), (0.0, 500.0, 0.0)),
+    ('goal', (-1.0, 1.0, -2e4), (0.0, 0.0, 0.0)),
+    ('goal', (-1.0, 1.0, 0.0), (1e3, 0.0, 0.0)),
+])
+def test_implausible_values_are_bad_input(topic, position, velocity):
+    sim = Sim().started()
+    sim.step(20)
+    feed = sim.sup.on_vehicle if topic == 'vehicle' else sim.sup.on_goal
+    feed(sim.t, position, velocity, 0.0)
+    assert sim.sup.state is State.ABORTED and 'implausible' in sim.sup.reason
+    tick = sim.step()
+    assert np.max(np.abs(tick.command.position)) < 10.0          # the hold: where it was
+    idle = Sim()
+    feed = idle.sup.on_vehicle if topic == 'vehicle' else idle.sup.on_goal
+    feed(idle.t, position, velocity, 0.0)
+    assert (idle.sup._vehicle if topic == 'vehicle' else idle.sup._goal) is None
 
 
 def test_a_paused_clock_repeats_and_a_clock_going_back_aborts():
