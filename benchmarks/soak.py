@@ -25,7 +25,9 @@ It prints:
   whole run and over its second half (after the warm-up).
 
 DDS stays on this machine (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) on a
-domain of its own (``ROS_DOMAIN_ID``, random unless set).
+domain of its own (``ROS_DOMAIN_ID``, random unless set), and the whole graph runs
+under a namespace of its own (``/soak_<pid>``): on a machine where other test runs
+may happen to pick the same domain, their topics and services never meet ours.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ import argparse
 import json
 import os
 import random
+import signal
 import subprocess
 import sys
 import time
@@ -78,13 +81,14 @@ def slope_mb_per_min(samples) -> float | None:
     return 60.0 * sum((t - mt) * (v - mv) for t, v in samples) / var
 
 
-def _start_nodes(env: dict, scenario: str, log_dir: Path):
+def _start_nodes(env: dict, scenario: str, log_dir: Path, namespace: str):
     procs = {}
     for name in NODES:
         config = {'dynamics_node': 'dynamics.yaml', 'goal_tracker_node': 'tracker.yaml',
                   'planner_node': 'planner.yaml'}[name]
         cmd = [sys.executable, '-m', f'dmp_otsa_ros.nodes.{name}', '--ros-args',
-               '--params-file', str(ROOT / 'config' / config), '--log-level', 'warn']
+               '--params-file', str(ROOT / 'config' / config), '--log-level', 'warn',
+               '-r', f'__ns:={namespace}']
         if name == 'dynamics_node':
             cmd += ['-p', f'scenario:={scenario}', '-p', 'publish_clock:=false']
         out = open(log_dir / f'{name}.log', 'w', encoding='utf-8')
@@ -96,7 +100,7 @@ def _start_nodes(env: dict, scenario: str, log_dir: Path):
 class Driver:
     """The soak's own node: resets, starts, watches; keeps the figures."""
 
-    def __init__(self, rate_hz: float):
+    def __init__(self, rate_hz: float, namespace: str):
         import rclpy
         from nav_msgs.msg import Odometry
         from rcl_interfaces.msg import Log
@@ -112,7 +116,8 @@ class Driver:
         self.rclpy, self.Trigger = rclpy, Trigger
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
-        self.node = Node('soak_driver', context=self.context)
+        self.node = Node('soak_driver', context=self.context, namespace=namespace)
+        self.logger_name = namespace.strip('/').replace('/', '.') + '.planner_node'
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.period = 1.0 / rate_hz
@@ -152,7 +157,7 @@ class Driver:
             del self.vz[:200]
 
     def _on_log(self, msg) -> None:
-        if msg.name == 'planner_node' and '-> ABORTED' in msg.msg:
+        if msg.name == self.logger_name and '-> ABORTED' in msg.msg:
             self.abort_reasons.append(msg.msg.split(': ', 1)[-1])
 
     def spin(self, seconds: float, until=lambda: False) -> bool:
@@ -193,14 +198,15 @@ def soak(minutes: float, scenario: str, sample: float, log_dir: Path) -> dict:
     from dmp_otsa_ros.core.params import PlannerParams
     rate = PlannerParams().rate_hz
     log_dir.mkdir(parents=True, exist_ok=True)
-    procs = _start_nodes(env, scenario, log_dir)
+    namespace = f'/soak_{os.getpid()}'
+    procs = _start_nodes(env, scenario, log_dir, namespace)
     pids = {name: p.pid for name, (p, _) in procs.items()}
     pids['soak_driver'] = os.getpid()
     memory = {name: [] for name in pids}
     t0 = time.monotonic()
     figures = {'landings': 0, 'aborts': 0, 'start_refused': Counter(), 'cycles': 0,
                'stuck': 0}
-    driver = Driver(rate)
+    driver = Driver(rate, namespace)
     next_sample = t0
 
     def sample_memory():
@@ -325,6 +331,7 @@ def main(argv=None) -> int:
                    help='directory for the node logs')
     p.add_argument('--json', action='store_true', help='end with one JSON line')
     args = p.parse_args(argv)
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))   # clean up the node processes
     figures = soak(args.minutes, args.scenario, args.sample, Path(args.logs))
     _print(figures)
     if args.json:
