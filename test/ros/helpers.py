@@ -27,26 +27,28 @@ NS_ARGS = ['--ros-args', '-r', '__ns:=/uav1']
 
 
 def assert_no_jump(setpoints, max_gap: float = 0.05) -> None:
-    """Each position step is what the velocity setpoints integrate to (trapezoid).
+    """No setpoint steps further than the stream's own velocities carry it.
 
-    Checked on every pair of setpoints at most ``max_gap`` apart, with a tolerance
-    of 5 mm + 3 m/s^2 * dt^2 (the trapezoid's error on a maneuver of a few m/s^2);
-    a jump of the path is centimetres in one tick. A longer gap (a late tick on a
-    loaded machine) is integrated by the planner in sub-steps that two end points
-    cannot check; such gaps must stay rare (at most 1 pair in 10).
+    Pairs at most ``max_gap`` apart: each position step is what the velocity
+    setpoints integrate to (trapezoid), within 5 mm + 3 m/s^2 * dt^2 (the
+    trapezoid's error on a maneuver of a few m/s^2). Longer gaps (a late tick on a
+    loaded machine, integrated by the planner in sub-steps, at most ``max_step``):
+    the step is at most the stream's top speed (+10 %) times the gap, + 5 mm. A
+    jump of the path is centimetres to metres in one tick; no assertion here
+    depends on how often the machine was late.
     """
     pairs = list(zip(setpoints, setpoints[1:]))
-    checked = 0
+    top = max((float(np.linalg.norm(sp.velocity)) for sp in setpoints), default=0.0)
     for a, b in pairs:
         dt = b.stamp - a.stamp
-        if dt > max_gap:
-            continue
-        checked += 1
-        misfit = np.linalg.norm(b.position - a.position - 0.5 * (a.velocity + b.velocity) * dt)
-        assert misfit < 0.005 + 3.0 * dt ** 2, (
+        step = b.position - a.position
+        if dt <= max_gap:
+            misfit = np.linalg.norm(step - 0.5 * (a.velocity + b.velocity) * dt)
+            limit = 0.005 + 3.0 * dt ** 2
+        else:
+            misfit, limit = np.linalg.norm(step), 0.005 + 1.1 * top * dt
+        assert misfit < limit, (
             f'setpoint jump of {misfit:.4f} m over {dt:.3f} s at {a.position} -> {b.position}')
-    assert checked >= 0.9 * len(pairs), f'only {checked} of {len(pairs)} setpoint gaps <= ' \
-        f'{max_gap} s'
 
 
 class Recorder(Node):

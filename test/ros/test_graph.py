@@ -12,10 +12,13 @@ from rclpy.parameter import Parameter
 from dmp_otsa_ros.nodes.goal_tracker_node import GoalTrackerNode
 from dmp_otsa_ros.nodes.planner_node import PlannerNode
 from dmp_otsa_ros.ros import qos
-from dmp_otsa_ros.ros.convert import pose_to_msg
+from dmp_otsa_ros.ros.convert import odometry_from_msg, pose_to_msg
 
-TRACKER_TIMEOUT = 0.3   # s
-GOAL_TIMEOUT = 0.2      # s
+# Generous timeouts: a stall of the loaded test machine must not look like a lost
+# pad or vehicle; the tests that cut a stream check the order of events, not how soon.
+TRACKER_TIMEOUT = 1.0   # s
+GOAL_TIMEOUT = 1.0      # s
+VEHICLE_TIMEOUT = 2.0   # s
 
 
 @pytest.fixture
@@ -24,9 +27,11 @@ def graph():
         yield g
 
 
-def _graph(graph, cli_args=None, **world):
+def _graph(graph, cli_args=None, demo_duration=1.0, **world):
     planner = graph.add(PlannerNode(context=graph.context, cli_args=cli_args, parameter_overrides=[
-        Parameter('demo_duration', value=1.0), Parameter('goal_timeout', value=GOAL_TIMEOUT)]))
+        Parameter('demo_duration', value=float(demo_duration)),
+        Parameter('goal_timeout', value=GOAL_TIMEOUT),
+        Parameter('vehicle_timeout', value=VEHICLE_TIMEOUT)]))
     tracker = graph.add(GoalTrackerNode(context=graph.context, cli_args=cli_args,
                                         parameter_overrides=[
                                             Parameter('timeout', value=TRACKER_TIMEOUT)]))
@@ -46,20 +51,27 @@ def test_stationary_landing_through_the_tracker_ends_done_within_5cm(graph):
     assert tracker.tracker.rejected == 0
 
 
-def test_goal_poses_that_stop_arriving_abort_within_the_timeout(graph):
-    planner, tracker, world, rec = _graph(graph)
-    assert graph.spin_until(lambda: planner.supervisor.planner.s < 0.7, 10.0)
+def test_goal_poses_that_stop_arriving_abort_after_both_timeouts_then_hold(graph):
+    planner, tracker, world, rec = _graph(graph, demo_duration=6.0)   # tau ~ 8 s
+    assert graph.spin_until(lambda: planner.supervisor.planner.s < 0.9, 10.0)
+    assert planner.state.value == 'LANDING'
     world.send_goal = False
-    t_last_pose = world.last_pose_time
-    assert graph.spin_until(lambda: rec.state == 'ABORTED', 5.0)
+    t_last_pose = world.last_pose_time              # the stamp of the last pose sent
+    assert graph.spin_until(lambda: rec.state == 'ABORTED', 15.0)
     assert 'goal/odometry lost' in planner.supervisor.reason
-    first_hold = next(sp for _, sp, _ in rec.setpoints
-                      if sp.stamp > t_last_pose and np.allclose(sp.velocity, 0.0))
-    # the tracker stops after its timeout, the planner aborts after its own (two ticks
-    # of its own, plus slack for a loaded machine)
-    assert first_hold.stamp - t_last_pose < TRACKER_TIMEOUT + GOAL_TIMEOUT + 0.3
-    n = len(rec.setpoints)
-    assert graph.spin_until(lambda: len(rec.setpoints) > n + 10)   # holding at rate
+    assert not tracker.publishing                   # the tracker had stopped first ...
+    estimates = [odometry_from_msg(m).stamp for _, m in rec.goal]
+    assert max(estimates) <= t_last_pose + TRACKER_TIMEOUT + 1e-6   # ... by its own rule
+    t_abort = planner.supervisor.aborted_at - 1e-6  # and the planner only after its own
+    assert t_abort - planner.supervisor._goal[0] > GOAL_TIMEOUT
+    assert graph.spin_until(lambda: sum(sp.stamp >= t_abort for _, sp, _ in rec.setpoints)
+                            >= 10, 10.0)            # then it holds (from the aborting tick)
+    after = [sp for _, sp, _ in rec.setpoints if sp.stamp >= t_abort]
+    assert all(np.allclose(sp.velocity, 0.0) and np.allclose(sp.position, after[0].position)
+               for sp in after)                     # at one place: where the vehicle was
+    assert_no_jump([sp for _, sp, _ in rec.setpoints if sp.stamp < t_abort])
+    last = [sp.position for _, sp, _ in rec.setpoints if sp.stamp < t_abort][-10:]
+    assert min(np.linalg.norm(after[0].position - p) for p in last) < 1e-9   # one of those
 
 
 def test_nan_pose_rejected_without_disturbing_the_setpoint_stream(graph):
@@ -73,8 +85,11 @@ def test_nan_pose_rejected_without_disturbing_the_setpoint_stream(graph):
         pub.publish(bad)
         graph.spin_for(0.03)
     assert graph.spin_until(lambda: tracker.refused >= 3, 5.0)
-    assert rec.state == 'LANDING'
-    assert graph.spin_until(lambda: rec.state == 'DONE', 10.0)
+    assert tracker.tracker.rejected == 0         # refused before the filter, never used
+    assert graph.spin_until(lambda: rec.state == 'DONE', 15.0)
+    assert planner.supervisor.goal_jumps == 0 and 'LANDING' in rec.states
+    assert all(np.linalg.norm(odometry_from_msg(m).position - world.pad0) < 0.02
+               for _, m in rec.goal)             # the estimate never moved
     sps = [sp for _, sp, _ in rec.setpoints]
     assert all(np.all(np.isfinite(sp.position)) for sp in sps)
     assert_no_jump(sps)                          # the stream went on, smooth

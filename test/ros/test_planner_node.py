@@ -6,9 +6,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 from helpers import NS_ARGS, Graph, Recorder, World, assert_no_jump, wall_now
+from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Bool
 
 from dmp_otsa_ros.nodes.planner_node import PlannerNode
+from dmp_otsa_ros.ros import qos
+from dmp_otsa_ros.ros.convert import ns_to_time
 
 ROOT = Path(__file__).resolve().parents[2]
 FAST = [Parameter('demo_duration', value=1.0)]   # tau ~ 1.4 s: short maneuvers
@@ -174,15 +179,71 @@ def test_starts_from_config_planner_yaml(graph):
         descriptor.description
 
 
+class ClockSource(Node):
+    """Publishes /clock on demand: the test owns simulated time."""
+
+    def __init__(self, **kwargs):
+        super().__init__('clock_source', **kwargs)
+        self.pub = self.create_publisher(Clock, '/clock', 10)
+        self.ns = 1000 * 10 ** 9
+
+    def advance(self, graph, nodes, ns: int, wait=None):
+        """Move the clock on by ``ns`` and spin until every node's clock has it."""
+        self.ns += ns
+        self.pub.publish(Clock(clock=ns_to_time(self.ns)))
+        assert graph.spin_until(
+            lambda: all(n.get_clock().now().nanoseconds == self.ns for n in nodes), 10.0)
+        if wait is not None:
+            assert graph.spin_until(wait, 10.0), f'nothing at t = {self.ns * 1e-9:.3f} s'
+
+
 def test_rate_change_while_waiting_applies_at_once(graph):
-    planner = _planner(graph)
-    graph.add(World(context=graph.context))
+    """On simulated time driven step by step: every tick of the new rate, and no other.
+
+    (Was: the median wall-clock period of the setpoints, which a busy machine moves.)
+    """
+    sim = Parameter('use_sim_time', value=True)
+    clock = graph.add(ClockSource(context=graph.context))
+    planner = _planner(graph, sim)
+    world = graph.add(World(context=graph.context, parameter_overrides=[sim]))
     rec = graph.add(Recorder(context=graph.context))
-    assert graph.spin_until(lambda: rec.state == 'WAITING')
+    nodes = [planner, world]
+    step = 5_000_000                                         # 5 ms of simulated time
+    assert graph.spin_until(lambda: planner.get_clock().ros_time_is_active, 5.0)
+    for _ in range(40):
+        clock.advance(graph, nodes, step)
+        if rec.state == 'WAITING':
+            break
+    assert graph.spin_until(lambda: rec.state == 'WAITING', 5.0)
     assert planner.set_parameters([Parameter('rate_hz', value=50.0)])[0].successful
     assert planner.supervisor.planner_params.rate_hz == 50.0
     assert planner._timer.timer_period_ns == 20_000_000
+    t_rate = clock.ns                                        # the new timer counts from here
     assert graph.call(rec, 'planner/start').success
+    for k in range(1, 101):                                  # 0.5 s of simulated time
+        due = (clock.ns + step - t_rate) % 20_000_000 == 0
+        n = len(rec.setpoints)
+        clock.advance(graph, nodes, step, wait=(lambda: len(rec.setpoints) > n) if due
+                      else None)
+    stamps = [sp.stamp_ns for _, sp, _ in rec.setpoints]
+    assert len(stamps) == 25
+    assert all(b - a == 20_000_000 for a, b in zip(stamps, stamps[1:]))
+    assert (stamps[0] - t_rate) % 20_000_000 == 0
+
+
+def test_vehicle_guided_false_stops_the_setpoints_and_the_old_hold_never_returns(graph):
+    planner, world, rec = _landing(graph)
+    source = graph.add(Node('bridge_stand_in', context=graph.context))
+    guided = source.create_publisher(Bool, 'vehicle/guided', qos.STATE_PUB_QOS)
     assert graph.spin_until(lambda: len(rec.setpoints) >= 10)
-    stamps = [sp.stamp for _, sp, _ in rec.setpoints]
-    assert np.median(np.diff(stamps)) == pytest.approx(0.02, abs=0.005)
+    guided.publish(Bool(data=False))
+    assert graph.spin_until(lambda: rec.state == 'ABORTED', 5.0)
+    assert 'vehicle/guided false' in planner.supervisor.reason
+    t_abort = planner.supervisor.aborted_at
+    graph.spin_for(0.3)
+    guided.publish(Bool(data=True))                          # the pilot hands it back
+    assert graph.spin_until(lambda: planner.supervisor.guided is True, 5.0)
+    graph.spin_for(0.3)
+    assert [sp for _, sp, _ in rec.setpoints if sp.stamp > t_abort] == []
+    assert graph.call(rec, 'planner/start').success          # a new maneuver: setpoints again
+    assert graph.spin_until(lambda: any(sp.stamp > t_abort for _, sp, _ in rec.setpoints))
