@@ -40,8 +40,12 @@ States
     only disarms the trigger (nothing was commanded, nothing is published).
 
 Data count as lost when :meth:`tick` finds them older than the timeout on two
-consecutive ticks: an executor that stalls runs the overdue timer before the
-messages waiting in its queue, and one tick later those have been taken.
+consecutive ticks. Their age is measured in *running time*: the time between
+ticks, each gap counted at most ``max(max_step, 1 / rate_hz)``. A stalled machine
+or a forward jump of the clock therefore never makes data look lost by itself
+(the executor runs the overdue timer before the messages waiting in its queue,
+perhaps on several ticks when the clock advances by one tick per message); a
+source that really stopped is lost after ``timeout`` of running ticks without it.
 
 Pad jumps (a new pad estimate further than ``max_goal_jump`` from the
 extrapolation of the previous one), state by state: IDLE, WAITING -- nothing is
@@ -61,17 +65,18 @@ for good and come back only with a new :meth:`Supervisor.start`, so a pilot
 take-over is never undone by the old maneuver's hold. With it false, a LANDING
 goes on (unpublished while not guided) and resumes publishing when guided again.
 
-Time. One rule for stalls: data are lost only by the timeouts above (two
-consecutive ticks), whatever the gap between ticks; one tick integrates at most
-``max(max_step, 1 / rate_hz)`` s of the maneuver, so after a long stall that the
-timeouts allow the maneuver pauses instead of jumping (the ``above_pad`` hold path
-obeys the same bound). The clock going back aborts a LANDING; data that arrived
-"in the future" of the current time (the clock went back) count as stale until
-new data arrive. Out of order: a message stamped before the last accepted one
-of its topic is dropped (:attr:`Supervisor.dropped`), unless the last one is
-already stale (a restarted source). Implausible values (a position beyond
-:data:`MAX_ABS_POSITION` from the map origin, a speed above :data:`MAX_SPEED`) are
-bad input like non-finite ones.
+Time. One rule for stalls: a gap between ticks counts at most
+``max(max_step, 1 / rate_hz)`` s, both for the data ages above and for the
+maneuver: one tick integrates at most that much of the DMP, so after a stall the
+maneuver pauses instead of jumping (the ``above_pad`` hold path obeys the same
+bound). So a stall never aborts by itself, whatever its length and the
+timeouts; data that stop are lost after their timeout of running time. The
+clock going back aborts a LANDING (and counts as no running time). Out of
+order: a message stamped before the last accepted one of its topic is dropped
+(:attr:`Supervisor.dropped`), unless the last one is already stale (a restarted
+source) or the clock went back since (the stamps start again). Implausible
+values (a position beyond :data:`MAX_ABS_POSITION` from the map origin, a speed
+above :data:`MAX_SPEED`) are bad input like non-finite ones.
 
 DONE and ABORTED stay until :meth:`Supervisor.start` begins a new maneuver
 (from fresh data). The radius trigger fires only from WAITING; after DONE or
@@ -244,6 +249,9 @@ class Supervisor:
         self.aborted_at: Optional[float] = None   # time (s) of the last abort
         self._pending: Optional[Tuple[PlannerParams, SupervisorParams, frozenset]] = None
         self._vehicle = self._goal = None     # (rx time, position, velocity, yaw)
+        self._run = 0.0                       # running time (s) at the last tick (module doc)
+        self._tick_now: Optional[float] = None  # clock time of the last tick
+        self._rx_run = {}                     # topic -> running time of the last arrival
         self.mode: Optional[str] = None       # vehicle/mode, None until heard
         self.guided: Optional[bool] = None    # vehicle/guided, None until heard
         self._last_step = 0.0
@@ -270,6 +278,7 @@ class Supervisor:
                              self._vehicle, self.params.vehicle_timeout)
         if data is not None:
             self._vehicle = (now,) + data
+            self._rx_run['vehicle/odometry'] = self._run_at(now)
 
     def on_goal(self, now: float, position, velocity, yaw: float,
                 stamp: Optional[float] = None) -> None:
@@ -284,6 +293,7 @@ class Supervisor:
                 self._goal_jump(now, f'goal/odometry jumped {jump:.2f} m (max_goal_jump '
                                 f'{self.params.max_goal_jump:g} m)')
         self._goal = (now,) + data
+        self._rx_run['goal/odometry'] = self._run_at(now)
 
     def _goal_jump(self, now: float, what: str) -> None:
         """A pad estimate jump: what it does depends on the state (module doc)."""
@@ -351,7 +361,7 @@ class Supervisor:
             return None
         if stamp is not None:
             before = self._stamps.get(topic)
-            fresh = last is not None and 0.0 <= now - last[0] <= timeout
+            fresh = last is not None and self._age(topic, now) <= timeout
             if before is not None and stamp < before and fresh:
                 if topic not in self._dropping:     # one note per run of dropped messages
                     self._events.append(f'{topic} out of order: stamp {stamp:.6f} s before '
@@ -365,6 +375,16 @@ class Supervisor:
 
     # -- freshness ----------------------------------------------------------------------
 
+    def _run_at(self, now: float) -> float:
+        """Running time at clock time ``now``: the last tick's, plus the gap since, capped."""
+        if self._tick_now is None:
+            return self._run
+        return self._run + min(max(now - self._tick_now, 0.0), self.planner.max_step)
+
+    def _age(self, topic: str, now: float) -> float:
+        """Running time since the last ``topic`` message arrived (s)."""
+        return self._run_at(now) - self._rx_run.get(topic, -math.inf)
+
     def _stale(self, now: float) -> Optional[str]:
         """Why the vehicle or goal data are not usable now, or None."""
         inputs = (('vehicle/odometry', self._vehicle, self.params.vehicle_timeout),
@@ -372,12 +392,9 @@ class Supervisor:
         for name, data, timeout in inputs:
             if data is None:
                 return f'no {name} yet'
-            age = now - data[0]
+            age = self._age(name, now)
             if age > timeout:
                 return f'{name} lost: none for {age:.2f} s (timeout {timeout:g} s)'
-            if age < 0.0:
-                return (f'{name} arrived {-age:.3f} s after the current time (the clock went '
-                        'back): stale until new data arrive')
         return None
 
     def _goal_now(self, now: float) -> Tuple[np.ndarray, np.ndarray, float]:
@@ -483,6 +500,10 @@ class Supervisor:
 
     def tick(self, now: float) -> Tick:
         """Advance the state machine to ``now`` (s); return what to publish."""
+        if self._tick_now is not None and now < self._tick_now:
+            self._stamps.clear()        # a clock reset: stamps start again (no ordering)
+        self._run = self._run_at(now)
+        self._tick_now = now
         raw = self._stale(now)
         self._strikes = self._strikes + 1 if raw is not None else 0
         stale = raw if self._strikes >= 2 else None     # lost: stale on two ticks in a row

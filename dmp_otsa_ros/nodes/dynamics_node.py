@@ -9,7 +9,11 @@ publishes ``vehicle/odometry`` (pose in ``map``, twist in ``base_link``; angular
 velocity not modelled: 0) and, at the scenario's measurement rate, the pad's
 ``goal/pose`` with the scenario's noise and dropouts (stamped at the sample time).
 
-Setpoints (``planner/setpoint``) go to the position controller. Like ArduCopter's
+Setpoints (``planner/setpoint``) go to the position controller; one that is not
+finite, not in ``frame_id``, implausible (beyond the planner's
+``MAX_ABS_POSITION`` / ``MAX_SPEED``) or stamped before the last one is refused
+(warned, counted in ``refused_setpoints``). A ``planner/phase`` outside [0, 1]
+is ignored. Like ArduCopter's
 guided mode it holds the start position until a setpoint arrives, and holds the
 last setpoint position (velocity and acceleration 0) once none came for
 ``setpoint_timeout`` s (ArduCopter's GUID_TIMEOUT, 3 s by default). The
@@ -37,6 +41,7 @@ import sys
 import time
 
 from geometry_msgs.msg import PoseStamped
+import numpy as np
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -47,6 +52,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from dmp_otsa_ros.core.frames import yaw_to_quat_xyzw
+from dmp_otsa_ros.core.supervisor import MAX_ABS_POSITION, MAX_SPEED
 from dmp_otsa_ros.nodes.dynamics_config import SPECS, config
 from dmp_otsa_ros.ros import qos
 from dmp_otsa_ros.ros.convert import ns_to_time, odometry_to_msg, pose_to_msg, setpoint_from_msg
@@ -60,6 +66,15 @@ CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 #: Parameters a runtime change applies to at once; the others at the next sim/reset.
 LIVE = frozenset({'real_time_factor', 'lockstep', 'lockstep_timeout', 'setpoint_timeout',
                   'on_done'})
+
+
+def _plausible(sp) -> None:
+    """Refuse a setpoint no landing planner sends (the autopilot would fly it)."""
+    if float(np.max(np.abs(sp.position))) > MAX_ABS_POSITION or \
+            float(np.linalg.norm(sp.velocity)) > MAX_SPEED:
+        raise ValueError(f'implausible: position {sp.position.tolist()} m, velocity '
+                         f'{sp.velocity.tolist()} m/s (allowed |x|, |y|, |z| <= '
+                         f'{MAX_ABS_POSITION:g} m, speed <= {MAX_SPEED:g} m/s)')
 
 
 class DynamicsNode(Node):
@@ -78,6 +93,7 @@ class DynamicsNode(Node):
         self.create_service(Trigger, 'sim/reset', self._on_reset)
         self.on_tick = None            # optional hook(node, stamp s) after every tick
         self.lockstep_misses = 0
+        self.refused_setpoints = 0     # non-finite, wrong frame, implausible, out of order
         self.paused = False            # with publish_clock: True stops simulated time
         self.sim_ns = 0                # simulated time (publish_clock) in ns
         self._timer = None
@@ -140,7 +156,12 @@ class DynamicsNode(Node):
     def _on_setpoint(self, msg: MultiDOFJointTrajectory) -> None:
         try:
             sp = setpoint_from_msg(msg, frame_id=self.cfg['frame_id'])
+            _plausible(sp)
+            if self._last_sp is not None and sp.stamp_ns < self._last_sp.stamp_ns:
+                raise ValueError(f'stamped {sp.stamp:.6f} s, before the last setpoint '
+                                 f'({self._last_sp.stamp:.6f} s): out of order')
         except ValueError as exc:
+            self.refused_setpoints += 1
             self.get_logger().warning(f'planner/setpoint refused: {exc}',
                                       throttle_duration_sec=1.0)
             return
@@ -153,7 +174,7 @@ class DynamicsNode(Node):
             self._advance()
 
     def _on_phase(self, msg: Float64) -> None:
-        if math.isfinite(msg.data):
+        if 0.0 <= msg.data <= 1.0:                # a phase; NaN, inf, absurd: ignored
             if self.world.maneuver_start_time is None:
                 self.world.start_maneuver()
             self.world.set_phase(msg.data)

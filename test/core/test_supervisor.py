@@ -247,17 +247,19 @@ def test_a_stall_shorter_than_vehicle_timeout_does_not_abort_and_pauses_the_mane
     assert np.linalg.norm(sim.vehicle - PAD) < 0.05
 
 
-def test_a_stall_longer_than_the_timeout_aborts_on_the_second_stale_tick():
-    sim = Sim(vehicle_timeout=0.5, goal_timeout=5.0).started()
+def test_a_stall_longer_than_the_timeout_is_no_loss_but_a_source_that_stopped_is():
+    sim = Sim(vehicle_timeout=0.5, goal_timeout=0.5).started()
     sim.step(30)
-    assert _stall(sim, 2.0).state is State.LANDING      # one stale tick: not yet lost
-    assert _stall(sim, DT).state is State.ABORTED       # still nothing arrived: lost
-    assert 'vehicle/odometry lost' in sim.sup.reason
-    again = Sim(vehicle_timeout=0.5, goal_timeout=0.5).started()
-    again.step(30)
-    _stall(again, 2.0)
-    again.step(5)                                       # the queued messages came in
-    assert again.sup.state is State.LANDING
+    for _ in range(3):                                  # the executor runs ticks first ...
+        assert _stall(sim, 2.0).state is State.LANDING, sim.sup.reason
+    sim.step(5)                                         # ... then the queued messages
+    assert sim.sup.state is State.LANDING
+    sim.send_vehicle = False                            # now the odometry really stops
+    _stall(sim, 2.0)                                    # (and the machine stalls again)
+    sim.step(30)                                        # 0.1 + 0.3 s of running time: not yet
+    assert sim.sup.state is State.LANDING
+    sim.step(20)                                        # past 0.5 s of running time: lost
+    assert sim.sup.state is State.ABORTED and 'vehicle/odometry lost' in sim.sup.reason
 
 
 def test_pad_jump_after_done_freezes_the_hold_instead_of_stepping_the_setpoint():
@@ -328,15 +330,14 @@ def test_clock_jumps_forward_pause_and_backward_never_step_the_setpoint():
     sim.step(3)                                         # the others' data on the new time
     assert sim.sup.state is State.LANDING
     assert sim.until(State.DONE)
-    # DONE, the clock goes back 10 s: the data are from "the future" -> stale, hold still
+    # DONE, the clock goes back 10 s: no running time passes, the hold does not move
     sim.step(5)
     held = sim.commands[-1].position.copy()
     _stall(sim, -10.0)
     _stall(sim, DT)
-    assert sim.sup.state is State.DONE and _is_hold(sim.commands[-1])
-    assert np.allclose(sim.commands[-1].position, held)
-    ok, message = sim.sup.start(sim.t)
-    assert not ok and 'clock went back' in message
+    sim.step(5)
+    assert sim.sup.state is State.DONE
+    assert all(np.allclose(c.position, held) for c in sim.commands[-7:])
     # ABORTED above_pad path: a clock jump back pauses it, one forwards advances it by
     # at most max_step, never jumps to its end
     up = Sim(hold='above_pad', hold_height=2.0, hold_speed=0.5).started()
@@ -398,7 +399,9 @@ def test_out_of_order_stamps_are_dropped_unless_the_last_message_is_stale():
     assert len([e for e in sup.pop_events() if 'out of order' in e]) == 1   # one note
     sup.on_vehicle(10.03, Y0 + 2.0, np.zeros(3), 0.0, stamp=50.0)     # same stamp: taken
     assert np.allclose(sup._vehicle[1], Y0 + 2.0)
-    sup.on_vehicle(11.0, Y0, np.zeros(3), 0.0, stamp=1.0)     # after the timeout: a restart
+    for k in range(100):                                      # 1 s of ticks without odometry
+        sup.tick(10.03 + 0.01 * (k + 1))
+    sup.on_vehicle(11.04, Y0, np.zeros(3), 0.0, stamp=1.0)    # after the timeout: a restart
     assert np.allclose(sup._vehicle[1], Y0) and sup.dropped['vehicle/odometry'] == 2
 
 

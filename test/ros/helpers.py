@@ -14,12 +14,13 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from dmp_otsa_ros.core.frames import yaw_to_quat_xyzw
 from dmp_otsa_ros.ros import qos
-from dmp_otsa_ros.ros.convert import odometry_to_msg, pose_to_msg, setpoint_from_msg
+from dmp_otsa_ros.ros.convert import ns_to_time, odometry_to_msg, pose_to_msg, setpoint_from_msg
 
 from graph_support import Graph, wall_now  # noqa: F401  (re-exported to the tests)
 
@@ -135,3 +136,30 @@ class World(Node):
 
     def send_mode(self, mode: str) -> None:
         self.pub_mode.publish(String(data=mode))
+
+
+class ClockSource(Node):
+    """Publishes /clock on demand: the test owns simulated time."""
+
+    def __init__(self, **kwargs):
+        super().__init__('clock_source', **kwargs)
+        self.pub = self.create_publisher(Clock, '/clock', 10)
+        self.ns = 1000 * 10 ** 9
+
+    def advance(self, graph, nodes, ns: int, wait=None):
+        """Move the clock on by ``ns`` and spin until every node's clock has it."""
+        self.ns += ns
+        self.pub.publish(Clock(clock=ns_to_time(self.ns)))
+        assert graph.spin_until(
+            lambda: all(n.get_clock().now().nanoseconds == self.ns for n in nodes), 10.0)
+        if wait is not None:
+            assert graph.spin_until(wait, 10.0), f'nothing at t = {self.ns * 1e-9:.3f} s'
+
+    def advance_until(self, graph, nodes, ns: int, predicate, limit: int = 100) -> None:
+        """Advance in steps of ``ns`` until ``predicate()`` (at most ``limit`` steps)."""
+        assert graph.spin_until(lambda: all(n.get_clock().ros_time_is_active for n in nodes))
+        for _ in range(limit):
+            if predicate():
+                return
+            self.advance(graph, nodes, ns)
+        assert graph.spin_until(predicate, 5.0)

@@ -47,7 +47,8 @@ def test_converges_and_predicts_through_the_latency(graph):
         assert np.all(np.diag(e.velocity_covariance) > 0)
 
 
-def test_rejects_nan_wrong_frame_out_of_order_and_outliers(graph):
+def _tracking(graph):
+    """A tracker locked on a still pad, and a second goal/pose publisher for bad poses."""
     tracker = graph.add(GoalTrackerNode(context=graph.context))
     world = graph.add(World(context=graph.context, goal='pose', pad=(2.0, 1.0, 0.5)))
     world.send_vehicle = False
@@ -56,6 +57,11 @@ def test_rejects_nan_wrong_frame_out_of_order_and_outliers(graph):
     source = graph.add(Node('bad_source', context=graph.context))
     pub = source.create_publisher(PoseStamped, 'goal/pose', qos.SENSOR_QOS)
     assert graph.spin_until(lambda: pub.get_subscription_count() > 0)
+    return tracker, world, rec, pub
+
+
+def test_rejects_nan_wrong_frame_out_of_order_and_outliers(graph):
+    tracker, world, rec, pub = _tracking(graph)
 
     nan = pose_to_msg(wall_now(), (0.0, 0.0, 0.0))
     nan.pose.position.y = math.nan
@@ -73,6 +79,26 @@ def test_rejects_nan_wrong_frame_out_of_order_and_outliers(graph):
     graph.spin_for(0.2)
     after = _estimates(rec, since=t_bad)
     assert after and all(np.linalg.norm(e.position - world.pad0) < 0.02 for e in after)
+
+
+def test_goal_pose_inf_absurd_stale_and_future_are_rejected_and_the_estimate_kept(graph):
+    tracker, world, rec, pub = _tracking(graph)
+    inf = pose_to_msg(wall_now(), (0.0, 0.0, 0.0))
+    inf.pose.position.z = math.inf
+    absurd = pose_to_msg(wall_now(), (1.0e9, 0.0, 0.5))
+    stale = pose_to_msg(wall_now() - 5.0, (2.0, 1.0, 0.5))
+    future = pose_to_msg(wall_now() + 5.0, (2.0, 1.0, 0.5))
+    refused, rejected = tracker.refused, tracker.tracker.rejected
+    t_bad = wall_now()
+    for msg in (inf, absurd, stale, future):
+        pub.publish(msg)
+        graph.spin_for(0.02)
+    assert graph.spin_until(lambda: tracker.refused >= refused + 1 and
+                            tracker.tracker.rejected >= rejected + 3, 5.0)
+    graph.spin_for(0.2)
+    after = _estimates(rec, since=t_bad)
+    assert after and all(np.linalg.norm(e.position - world.pad0) < 0.02 for e in after)
+    assert tracker.publishing
 
 
 def test_stops_publishing_after_the_timeout(graph):

@@ -5,15 +5,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import NS_ARGS, Graph, Recorder, World, assert_no_jump, wall_now
+from helpers import NS_ARGS, ClockSource, Graph, Recorder, World, assert_no_jump, wall_now
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Bool
 
 from dmp_otsa_ros.nodes.planner_node import PlannerNode
 from dmp_otsa_ros.ros import qos
-from dmp_otsa_ros.ros.convert import ns_to_time
 
 ROOT = Path(__file__).resolve().parents[2]
 FAST = [Parameter('demo_duration', value=1.0)]   # tau ~ 1.4 s: short maneuvers
@@ -179,24 +177,6 @@ def test_starts_from_config_planner_yaml(graph):
         descriptor.description
 
 
-class ClockSource(Node):
-    """Publishes /clock on demand: the test owns simulated time."""
-
-    def __init__(self, **kwargs):
-        super().__init__('clock_source', **kwargs)
-        self.pub = self.create_publisher(Clock, '/clock', 10)
-        self.ns = 1000 * 10 ** 9
-
-    def advance(self, graph, nodes, ns: int, wait=None):
-        """Move the clock on by ``ns`` and spin until every node's clock has it."""
-        self.ns += ns
-        self.pub.publish(Clock(clock=ns_to_time(self.ns)))
-        assert graph.spin_until(
-            lambda: all(n.get_clock().now().nanoseconds == self.ns for n in nodes), 10.0)
-        if wait is not None:
-            assert graph.spin_until(wait, 10.0), f'nothing at t = {self.ns * 1e-9:.3f} s'
-
-
 def test_rate_change_while_waiting_applies_at_once(graph):
     """On simulated time driven step by step: every tick of the new rate, and no other.
 
@@ -209,12 +189,7 @@ def test_rate_change_while_waiting_applies_at_once(graph):
     rec = graph.add(Recorder(context=graph.context))
     nodes = [planner, world]
     step = 5_000_000                                         # 5 ms of simulated time
-    assert graph.spin_until(lambda: planner.get_clock().ros_time_is_active, 5.0)
-    for _ in range(40):
-        clock.advance(graph, nodes, step)
-        if rec.state == 'WAITING':
-            break
-    assert graph.spin_until(lambda: rec.state == 'WAITING', 5.0)
+    clock.advance_until(graph, nodes, step, lambda: rec.state == 'WAITING')
     assert planner.set_parameters([Parameter('rate_hz', value=50.0)])[0].successful
     assert planner.supervisor.planner_params.rate_hz == 50.0
     assert planner._timer.timer_period_ns == 20_000_000
