@@ -32,9 +32,9 @@ planner_node:
     trigger_radius: 1.0       # m, horizontal pad-vehicle distance for trigger "radius"
     vehicle_timeout: 0.3      # s without vehicle/odometry: data lost (abort while LANDING)
     goal_timeout: 0.3         # s without goal/odometry: data lost (abort while LANDING)
-    max_goal_jump: 0.5        # m, a larger jump of the pad estimate aborts
+    max_goal_jump: 0.5        # m, a larger jump of the pad estimate aborts (LANDING) or freezes the hold (DONE)
     hold: "position"          # on abort hold at the vehicle "position", or "above_pad"
     hold_height: 1.0          # m above the pad for hold "above_pad"
     hold_speed: 0.5           # m/s of the path to the above_pad hold
-    abort_on_mode_change: true  # abort when the autopilot leaves guided_mode (pilot take-over)
+    abort_on_mode_change: true  # abort when the autopilot leaves guided_mode or vehicle/guided is false (pilot take-over), releasing the hold
     guided_mode: "GUIDED"     # the flight mode name that means "ours"

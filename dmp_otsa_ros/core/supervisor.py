@@ -134,8 +134,8 @@ _SPECS = (
               'goal/odometry older than this is stale (abort while landing)', 0.01, 60.0,
               unit='s'),
     ParamSpec('max_goal_jump', 0.5, 'float',
-              'abort when the pad estimate jumps further than this from its extrapolation '
-              'while landing', 0.01, 1000.0, unit='m'),
+              'a pad estimate further than this from the extrapolation of the last one aborts '
+              'a landing and freezes the hold after DONE', 0.01, 1000.0, unit='m'),
     ParamSpec('hold', 'position', 'choice',
               "setpoint after an abort: 'position' = where the vehicle is; 'above_pad' = "
               'hold_height above the pad', choices=('position', 'above_pad')),
@@ -145,8 +145,9 @@ _SPECS = (
               0.01, 10.0, unit='m/s'),
     ParamSpec('abort_on_mode_change', True, 'bool',
               'abort when vehicle/mode leaves guided_mode or vehicle/guided turns false while '
-              'landing (pilot take-over, link loss), and refuse to start then; false ignores '
-              'both topics'),
+              'landing (pilot take-over, link loss), release the hold then, and refuse to '
+              'start; false: neither (setpoints are still not sent while vehicle/guided is '
+              'false)'),
     ParamSpec('guided_mode', 'GUIDED', 'string',
               'the flight mode in which the planner may command the vehicle'),
 )

@@ -111,7 +111,7 @@ def declare_from_specs(node, specs: Iterable[ParamSpec]) -> None:
                              f'{range_text(spec)}') from None
         except InvalidParameterTypeException as exc:
             # rclpy's message reads "Trying to set parameter 'b' to 'yes' of type ..."
-            found = re.search(r' to (.*?) of type', str(exc))
+            found = re.search(r"parameter '[^']*' to (.*?) of type", str(exc))
             value = f' = {found.group(1)}' if found else ''
             raise ValueError(f'parameter {spec.name!r}{value} has the wrong type: expected '
                              f'{_TYPE_WORDS[spec.kind]}, allowed {range_text(spec)}') from None

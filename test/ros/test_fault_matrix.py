@@ -64,7 +64,7 @@ def test_every_parameter_out_of_range_at_start_up_is_a_named_refusal(graph, node
         text = str(err.value)
         assert f"'{spec.name}'" in text and 'allowed' in text, text      # name and range
         shown = (repr(bad), str(bad), f'{bad:g}' if isinstance(bad, float) else str(bad))
-        assert any(v in text for v in shown), f'{spec.name}: value missing in {text!r}'
+        assert any(f"'{spec.name}' = {v}" in text for v in shown), text   # name = value
 
 
 @pytest.mark.parametrize('node_name', sorted(NODES))
