@@ -37,7 +37,9 @@ States
     ``hold == 'above_pad'``: ``hold_height`` above the pad's last position,
     reached from the vehicle's position on a minimum-jerk path (eq. 27) whose
     peak speed is ``hold_speed`` -- never a jump. An abort while IDLE or WAITING
-    only disarms the trigger (nothing was commanded, nothing is published).
+    only disarms the trigger (nothing was commanded, nothing is published). After
+    a take-over (mode, ``vehicle/guided``) the hold is released: nothing is
+    published (see the setpoint gate below).
 
 Data count as lost when :meth:`tick` finds them older than the timeout on two
 consecutive ticks. Their age is measured in *running time*: the time between
