@@ -52,10 +52,12 @@ def main(argv=None) -> int:
                         graph.close()
                     results.append(r)
                     print(f"run {k + 1} {mode}: {r['outcome']}, landed {r['landed']}, "
-                          f"final {100 * (r['final_error_m'] or float('nan')):.1f} cm, "
+                          f"final {100 * (r['final_error_m'] or float('nan')):.1f} cm "
+                          f"(xy {100 * (r['final_error_xy_m'] or float('nan')):.1f}), "
                           f"touchdown {100 * (r['touchdown_error_m'] or float('nan')):.1f} cm, "
                           f"max tau {r['max_tau_s'] or float('nan'):.1f} s, "
-                          f"duration {r['duration_s'] or float('nan'):.1f} s", flush=True)
+                          f"duration {r['duration_s'] or float('nan'):.1f} s, "
+                          f"ground {100 * r['ground_z_m']:+.1f} cm (EKF)", flush=True)
         finally:
             gcs.close()
     rclpy.try_shutdown(context=context)

@@ -87,7 +87,12 @@ def check_scenario(sc: Scenario) -> None:
 
 
 class PadPublisher(Node):
-    """``goal/pose`` of a scenario's (stationary) pad at its measurement rate, wall clock."""
+    """
+    ``goal/pose`` of a scenario's (stationary) pad at its measurement rate, wall clock.
+
+    ``ground`` (m) is added to the pad's height: the ground's height in the EKF's
+    frame (its altitude estimate on the ground drifts by a few cm between flights).
+    """
 
     def __init__(self, scenario: Scenario, seed: Optional[int] = None, **kwargs):
         kwargs.setdefault('start_parameter_services', False)
@@ -97,14 +102,20 @@ class PadPublisher(Node):
         self._pub = self.create_publisher(PoseStamped, 'goal/pose', qos.SENSOR_QOS)
         self._t0 = time.monotonic()
         self.enabled = True
+        self.ground = 0.0
         self.create_timer(1.0 / scenario.measurement.rate_hz, self._tick)
+
+    def position(self) -> np.ndarray:
+        """Return the pad's true position in the EKF's frame (ENU, m)."""
+        return self.pad.position(0.0) + np.array([0.0, 0.0, self.ground])
 
     def _tick(self) -> None:
         if not self.enabled:
             return
         m = self.sensor.measure(time.monotonic() - self._t0)
         if m is not None:
-            self._pub.publish(pose_to_msg(self.get_clock().now(), m.position,
+            self._pub.publish(pose_to_msg(self.get_clock().now(),
+                                          m.position + np.array([0.0, 0.0, self.ground]),
                                           yaw_to_quat_xyzw(m.yaw)))
 
 
@@ -283,7 +294,14 @@ class SitlGraph:
         self.say(f'EKF position after {time.monotonic() - t0:.0f} s')
 
     def takeoff(self, timeout: float = TAKEOFF_TIMEOUT) -> str:
-        """vehicle/takeoff, retried while the autopilot refuses (arming checks); the answer."""
+        """
+        Take off (vehicle/takeoff), retried while the autopilot refuses; return the answer.
+
+        The EKF's height on the ground before the take-off is the pad's ground level.
+        """
+        if self.state('vehicle/landed_state') == 'ON_GROUND':
+            self.pad.ground = float(self.bridge_position()[2])
+            self.say(f'ground level in the EKF frame: {self.pad.ground:+.3f} m')
         deadline = time.monotonic() + timeout
         while True:
             ok, message = self.call('vehicle/takeoff', 60.0)
@@ -297,13 +315,13 @@ class SitlGraph:
 
     def reposition(self, timeout: float = REPOSITION_TIMEOUT) -> None:
         """
-        Fly to the scenario's start (a GCS target in GUIDED) and settle there.
+        Fly to the scenario's start and yaw (a GCS target in GUIDED) and settle there.
 
         A second flight takes off where the first landed: without this it would start
         its maneuver from above the pad. RuntimeError if not there within ``timeout``.
         """
         sc = self.scenario
-        goal = np.asarray(sc.vehicle_start, dtype=float)
+        goal = np.asarray(sc.vehicle_start, dtype=float) + np.array([0.0, 0.0, self.pad.ground])
         marks = {'next': 0.0}
 
         def send():
@@ -314,10 +332,8 @@ class SitlGraph:
         def there():
             row = self.latest('vehicle/odometry')
             return row is not None and np.linalg.norm(np.array(row[1:4]) - goal) < 0.05 \
-                and np.linalg.norm(row[8:11]) < 0.05
-        p = self.bridge_position()
-        if p is not None and np.linalg.norm(p - goal) < 0.05:
-            return
+                and np.linalg.norm(row[8:11]) < 0.05 and abs(math.remainder(
+                    quat_xyzw_to_yaw(row[4:8]) - sc.vehicle_yaw, 2.0 * math.pi)) < 0.05
         self.say(f'flying to the start {np.round(goal, 2).tolist()} m')
         if not self.spin_until(there, timeout, send):
             raise RuntimeError(f'did not reach the start {goal.tolist()} within {timeout:g} s '
@@ -449,7 +465,7 @@ class SitlGraph:
         phase, tau = self.latest('planner/phase'), self.latest('planner/tau')
         p, sp = self.bridge_position(), self.latest('planner/setpoint')
         err = None if p is None or sp is None else float(np.linalg.norm(p - np.array(sp[1:4])))
-        pad = float(np.linalg.norm(p - self.pad.pad.position(0.0))) if p is not None else math.nan
+        pad = float(np.linalg.norm(p - self.pad.position())) if p is not None else math.nan
 
         def fmt(value, spec):
             return '-' if value is None else format(value, spec)
@@ -464,7 +480,7 @@ class SitlGraph:
         rows = self.log.rows['vehicle/odometry']
         if not rows:
             return np.zeros((0, len(TRUTH_COLUMNS)))
-        pad = self.pad.pad.position(0.0)
+        pad = self.pad.position()
         out = []
         t0 = rows[0][0]
         for r in rows:
@@ -486,13 +502,14 @@ class SitlGraph:
             'landed': False, 'landed_on': None, 'disarmed': self.state('vehicle/armed') is False,
             'final_error_m': None, 'final_error_xy_m': None, 'touchdown_error_m': None,
             'touchdown_error_xy_m': None, 'duration_s': None, 'max_tracking_error_m': None,
-            'max_tau_s': None, 'wait_s': None, 'notes': list(self.notes),
+            'max_tau_s': None, 'wait_s': None, 'ground_z_m': self.pad.ground,
+            'notes': list(self.notes),
             'pushes': [[round(a - (t_start or a), 3), round(b - (t_start or a), 3)]
                        for a, b in self.pushes]}
         pad = self.pad.pad
         res.update(maneuver_figures(truth, self.log.rows, (t_start, t_end)))
         if self.touchdown is not None and self.touchdown[1] is not None:
-            d = self.touchdown[1] - pad.position(0.0)
+            d = self.touchdown[1] - self.pad.position()
             res['touchdown_error_m'] = float(np.linalg.norm(d))
             res['touchdown_error_xy_m'] = float(math.hypot(d[0], d[1]))
             on_pad = pad.contains(self.touchdown[1][0], self.touchdown[1][1], 0.0)

@@ -15,12 +15,13 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from dmp_otsa_ros.core.frames import yaw_to_quat_xyzw
 from dmp_otsa_ros.ros import qos
-from dmp_otsa_ros.ros.convert import odometry_to_msg, pose_to_msg, setpoint_from_msg
+from dmp_otsa_ros.ros.convert import ns_to_time, odometry_to_msg, pose_to_msg, setpoint_from_msg
 
 from graph_support import Graph, wall_now  # noqa: F401  (re-exported to the tests)
 
@@ -29,26 +30,28 @@ NS_ARGS = ['--ros-args', '-r', '__ns:=/uav1']
 
 def assert_no_jump(setpoints, max_gap: float = 0.05) -> None:
     """
-    Each position step is what the velocity setpoints integrate to (trapezoid).
+    Check that no setpoint steps further than the stream's own velocities carry it.
 
-    Checked on every pair of setpoints at most ``max_gap`` apart, with a tolerance
-    of 5 mm + 3 m/s^2 * dt^2 (the trapezoid's error on a maneuver of a few m/s^2);
-    a jump of the path is centimetres in one tick. A longer gap (a late tick on a
-    loaded machine) is integrated by the planner in sub-steps that two end points
-    cannot check; such gaps must stay rare (at most 1 pair in 10).
+    Pairs at most ``max_gap`` apart: each position step is what the velocity
+    setpoints integrate to (trapezoid), within 5 mm + 3 m/s^2 * dt^2 (the
+    trapezoid's error on a maneuver of a few m/s^2). Longer gaps (a late tick on a
+    loaded machine, integrated by the planner in sub-steps, at most ``max_step``):
+    the step is at most the stream's top speed (+10 %) times the gap, + 5 mm. A
+    jump of the path is centimetres to metres in one tick; no assertion here
+    depends on how often the machine was late.
     """
     pairs = list(zip(setpoints, setpoints[1:]))
-    checked = 0
+    top = max((float(np.linalg.norm(sp.velocity)) for sp in setpoints), default=0.0)
     for a, b in pairs:
         dt = b.stamp - a.stamp
-        if dt > max_gap:
-            continue
-        checked += 1
-        misfit = np.linalg.norm(b.position - a.position - 0.5 * (a.velocity + b.velocity) * dt)
-        assert misfit < 0.005 + 3.0 * dt ** 2, (
+        step = b.position - a.position
+        if dt <= max_gap:
+            misfit = np.linalg.norm(step - 0.5 * (a.velocity + b.velocity) * dt)
+            limit = 0.005 + 3.0 * dt ** 2
+        else:
+            misfit, limit = np.linalg.norm(step), 0.005 + 1.1 * top * dt
+        assert misfit < limit, (
             f'setpoint jump of {misfit:.4f} m over {dt:.3f} s at {a.position} -> {b.position}')
-    assert checked >= 0.9 * len(pairs), f'only {checked} of {len(pairs)} setpoint gaps <= ' \
-        f'{max_gap} s'
 
 
 class Recorder(Node):
@@ -136,3 +139,30 @@ class World(Node):
 
     def send_mode(self, mode: str) -> None:
         self.pub_mode.publish(String(data=mode))
+
+
+class ClockSource(Node):
+    """Publishes /clock on demand: the test owns simulated time."""
+
+    def __init__(self, **kwargs):
+        super().__init__('clock_source', **kwargs)
+        self.pub = self.create_publisher(Clock, '/clock', 10)
+        self.ns = 1000 * 10 ** 9
+
+    def advance(self, graph, nodes, ns: int, wait=None):
+        """Move the clock on by ``ns`` and spin until every node's clock has it."""
+        self.ns += ns
+        self.pub.publish(Clock(clock=ns_to_time(self.ns)))
+        assert graph.spin_until(
+            lambda: all(n.get_clock().now().nanoseconds == self.ns for n in nodes), 10.0)
+        if wait is not None:
+            assert graph.spin_until(wait, 10.0), f'nothing at t = {self.ns * 1e-9:.3f} s'
+
+    def advance_until(self, graph, nodes, ns: int, predicate, limit: int = 100) -> None:
+        """Advance in steps of ``ns`` until ``predicate()`` (at most ``limit`` steps)."""
+        assert graph.spin_until(lambda: all(n.get_clock().ros_time_is_active for n in nodes))
+        for _ in range(limit):
+            if predicate():
+                return
+            self.advance(graph, nodes, ns)
+        assert graph.spin_until(predicate, 5.0)

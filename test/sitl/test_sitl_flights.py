@@ -9,6 +9,7 @@ on wall-clock rates.
 
 from __future__ import annotations
 
+import math
 import os
 import signal
 import socket
@@ -20,6 +21,7 @@ import numpy as np
 import pytest
 
 from dmp_otsa_ros.cli.sim_graph import config_path
+from dmp_otsa_ros.core.frames import quat_xyzw_to_yaw
 
 _IVB: dict = {}
 
@@ -223,3 +225,29 @@ def test_link_loss_is_reported_not_resumed_and_reconnected(make_graph, rig):
         assert graph.land_and_wait(40.0), 'could not land after the link came back'
     finally:
         relay.close()
+
+
+def test_a_push_goes_where_the_scenario_says_at_any_heading(make_graph):
+    """SIM_SHOVE is in the body frame: the harness turns an ENU push with the yaw."""
+    graph = make_graph('ivb_impulse', 'otsa', planner=False)
+    graph.wait_for_position()
+    graph.takeoff()
+    graph.reposition()
+    hold = np.array(graph.scenario.vehicle_start, dtype=float)
+    for yaw in (0.0, math.pi / 2):
+        graph.spin_for(6.0, lambda: graph.gcs.goto(hold, yaw))     # turn, settle
+        odom = graph.latest('vehicle/odometry')
+        assert abs(math.remainder(quat_xyzw_to_yaw(odom[4:8]) - yaw, 2 * math.pi)) < 0.1
+        start = graph.bridge_position()
+        graph.gcs.shove((1.5, 0.0, 0.0), 1.0, quat_xyzw_to_yaw(odom[4:8]))   # push east
+        worst = [np.zeros(3)]
+
+        def track():
+            d = graph.bridge_position() - start
+            if np.linalg.norm(d[:2]) > np.linalg.norm(worst[0][:2]):
+                worst[0] = d
+        graph.spin_for(2.0, track)
+        d = worst[0]
+        assert np.linalg.norm(d[:2]) > 0.1, f'yaw {yaw:.2f}: the push did not move it ({d})'
+        angle = math.degrees(math.atan2(d[1], d[0]))
+        assert abs(angle) < 25.0, f'yaw {yaw:.2f}: pushed east, moved towards {angle:.0f} deg'
