@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import statistics
 import sys
@@ -25,6 +26,9 @@ def main(argv=None) -> int:
     p.add_argument('--scenario', default='ivb_impulse')
     p.add_argument('--runs', type=int, default=3)
     p.add_argument('--modes', nargs='+', default=['otsa', 'noa'], choices=['otsa', 'noa'])
+    p.add_argument('--yaw-deg', type=float, default=None,
+                   help='heading of the start (deg, ENU, from east); default: the take-off '
+                   "heading (the SITL's home heading)")
     p.add_argument('--json', action='store_true', help='end with one JSON line of all runs')
     args = p.parse_args(argv)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -44,8 +48,9 @@ def main(argv=None) -> int:
         try:
             for k in range(args.runs):
                 for mode in args.modes:
+                    yaw = None if args.yaw_deg is None else math.radians(args.yaw_deg)
                     graph = SitlGraph(sitl.url, gcs, args.scenario, mode, context=context,
-                                      on_done='land')
+                                      on_done='land', yaw=yaw)
                     try:
                         r = graph.run()
                     finally:
@@ -61,7 +66,8 @@ def main(argv=None) -> int:
         finally:
             gcs.close()
     rclpy.try_shutdown(context=context)
-    print(f'\n{args.scenario} on ArduPilot SITL ({args.runs} runs per mode, '
+    heading = 'take-off heading' if args.yaw_deg is None else f'yaw {args.yaw_deg:g} deg ENU'
+    print(f'\n{args.scenario} on ArduPilot SITL ({heading}, {args.runs} runs per mode, '
           f'{time.monotonic() - t0:.0f} s in all)')
     print('mode   landed  final error cm (mean, min-max)   touchdown error cm (mean)   max tau s')
     for mode in args.modes:

@@ -167,6 +167,8 @@ class SitlGraph:
         False: no planner_node in this process (a test runs its own).
     on_done : str, optional
         The bridge's ``on_done`` (default: config/bridge.yaml's).
+    yaw : float, optional
+        Heading of the maneuver's start (rad, ENU); default: the take-off heading.
     say : callable(str)
         Progress lines.
 
@@ -175,12 +177,12 @@ class SitlGraph:
     def __init__(self, sitl_url: str, gcs: GroundStation, scenario: str, mode: str = 'otsa', *,
                  context, seed: Optional[int] = None, planner: bool = True,
                  on_done: Optional[str] = None, planner_overrides: Optional[dict] = None,
-                 bridge_overrides: Optional[dict] = None,
+                 bridge_overrides: Optional[dict] = None, yaw: Optional[float] = None,
                  say: Callable[[str], None] = lambda text: None):
         self.path = resolve_scenario(scenario)
         self.scenario = sc = load_scenario(self.path)
         check_scenario(sc)
-        self.mode, self.say, self.seed = mode, say, seed
+        self.mode, self.say, self.seed, self.yaw = mode, say, seed, yaw
         self.executor = SingleThreadedExecutor(context=context)
         bridge = {**params_from_file(config_path('bridge.yaml'), 'mavlink_bridge_node'),
                   'fcu_url': sitl_url, 'mocap_message': 'none',
@@ -315,25 +317,29 @@ class SitlGraph:
 
     def reposition(self, timeout: float = REPOSITION_TIMEOUT) -> None:
         """
-        Fly to the scenario's start and yaw (a GCS target in GUIDED) and settle there.
+        Fly to the scenario's start (a GCS target in GUIDED) and settle there.
 
         A second flight takes off where the first landed: without this it would start
-        its maneuver from above the pad. RuntimeError if not there within ``timeout``.
+        its maneuver from above the pad. The heading is ``self.yaw`` (rad, ENU) when
+        given, else the one the vehicle took off with (ArduPilot SITL's home heading,
+        353 deg: ENU 1.69 rad). RuntimeError if not there within ``timeout``.
         """
         sc = self.scenario
         goal = np.asarray(sc.vehicle_start, dtype=float) + np.array([0.0, 0.0, self.pad.ground])
+        yaw = self.yaw if self.yaw is not None else \
+            quat_xyzw_to_yaw(self.latest('vehicle/odometry')[4:8])
         marks = {'next': 0.0}
 
         def send():
             if time.monotonic() >= marks['next']:
                 marks['next'] = time.monotonic() + 0.5
-                self.gcs.goto(goal, sc.vehicle_yaw)
+                self.gcs.goto(goal, yaw)
 
         def there():
             row = self.latest('vehicle/odometry')
             return row is not None and np.linalg.norm(np.array(row[1:4]) - goal) < 0.05 \
                 and np.linalg.norm(row[8:11]) < 0.05 and abs(math.remainder(
-                    quat_xyzw_to_yaw(row[4:8]) - sc.vehicle_yaw, 2.0 * math.pi)) < 0.05
+                    quat_xyzw_to_yaw(row[4:8]) - yaw, 2.0 * math.pi)) < 0.05
         self.say(f'flying to the start {np.round(goal, 2).tolist()} m')
         if not self.spin_until(there, timeout, send):
             raise RuntimeError(f'did not reach the start {goal.tolist()} within {timeout:g} s '
