@@ -1,5 +1,5 @@
 """
-The bridge rows of docs/fault_matrix_bridge.md: bad input, reboots, restarts, fuzz, signing.
+The bridge rows of docs/fault_matrix.md: bad input, reboots, restarts, fuzz, signing.
 
 Every row ends in a named refusal or a safe hold; none forwards a wild setpoint.
 """

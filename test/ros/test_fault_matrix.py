@@ -1,5 +1,5 @@
 """
-Fault-matrix rows at topic level (docs/fault_matrix_graph.md).
+Fault-matrix rows at topic level (docs/fault_matrix.md, the ROS graph section).
 
 Bad input, clock jumps, every parameter out of range. Each row ends in a named
 error or a safe hold.
