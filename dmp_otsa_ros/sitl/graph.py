@@ -301,6 +301,7 @@ class SitlGraph:
 
         The EKF's height on the ground before the take-off is the pad's ground level.
         """
+        self.spin_until(lambda: self.state('vehicle/landed_state') is not None, 5.0)
         if self.state('vehicle/landed_state') == 'ON_GROUND':
             self.pad.ground = float(self.bridge_position()[2])
             self.say(f'ground level in the EKF frame: {self.pad.ground:+.3f} m')
