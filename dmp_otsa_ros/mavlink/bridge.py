@@ -321,6 +321,9 @@ class Bridge:
             self.gate.feed(GateEvent.NO_MANEUVER, f'{change}: no maneuver running')
         elif state == 'DONE' and self.gate.forwarding:
             self.procedures.on_done()
+        elif self.gate.state is GateState.INTERRUPTED:
+            self.gate.feed(GateEvent.MANEUVER_ENDED, f'{change}: the interrupted maneuver is '
+                           'over; its stream stays refused, a new one may start')
         elif self.gate.interrupted:
             self.event('info', f'{change}: still interrupted ({self.gate.interrupted}); '
                        'not forwarded')

@@ -25,7 +25,10 @@ The rule: after an interruption setpoints are forwarded again only for a *new*
 maneuver (``planner/state`` entering LANDING from another known state: every
 planner start plans from where the vehicle is) or after a successful take-off;
 ``planner/state`` entering IDLE or WAITING (no maneuver running) makes the
-gate READY for the next one. ``vehicle/guided`` is true in READY and
+gate READY for the next one, and so does the interrupted maneuver's end (DONE or
+ABORTED heard while INTERRUPTED): its stream stays refused (READY forwards nothing
+until a new LANDING), but the planner may start a new one without a new take-off.
+``vehicle/guided`` is true in READY and
 FORWARDING only. :class:`SetpointForwarder` applies the gate, the stamp checks
 and the limits to each setpoint.
 """
@@ -61,6 +64,7 @@ class GateEvent(str, Enum):
     VEHICLE_LOST = 'vehicle lost'              # link lost, mode change or disarm
     NEW_MANEUVER = 'new maneuver'              # planner/state entered LANDING from a known state
     NO_MANEUVER = 'no maneuver'                # planner/state entered IDLE or WAITING
+    MANEUVER_ENDED = 'maneuver ended'          # planner/state entered DONE or ABORTED
     WATCHDOG_HOLD = 'watchdog hold'            # setpoints stopped; the bridge holds
     PROCEDURE_START = 'procedure start'        # take-off, land, on_done, watchdog mode switch
     TAKEOFF_DONE = 'takeoff done'              # a take-off procedure succeeded
@@ -94,6 +98,7 @@ TRANSITIONS: dict = {
     (S.PROCEDURE, E.PROCEDURE_END): S.INTERRUPTED,
     (S.INTERRUPTED, E.NEW_MANEUVER): MANEUVER,
     (S.INTERRUPTED, E.NO_MANEUVER): CLEAR,
+    (S.INTERRUPTED, E.MANEUVER_ENDED): CLEAR,
     (S.INTERRUPTED, E.WATCHDOG_HOLD): S.HOLDING,
     (S.INTERRUPTED, E.PROCEDURE_START): S.PROCEDURE,
 }

@@ -155,11 +155,14 @@ def test_restarted_bridge_does_not_forward_the_running_maneuver(peer, make_bridg
     new.bridge.on_planner_state('LANDING')          # what the transient-local topic replays
     assert any('did not see begin' in t for t in new.texts('warn'))
     n = len(peer.setpoints)
-    for state in ('LANDING', 'ABORTED', 'DONE'):
+    ok, why = new.bridge.on_setpoint(sp(peer.enu_position()))
+    assert not ok and 'interrupted' in why
+    assert not new.bridge.status().guided
+    for state in ('ABORTED', 'DONE'):             # the planner gave it up: READY, still refused
         new.bridge.on_planner_state(state)
         ok, why = new.bridge.on_setpoint(sp(peer.enu_position()))
-        assert not ok and 'interrupted' in why, state
-        assert not new.bridge.status().guided
+        assert not ok, state
+        assert new.bridge.gate.state.value == 'READY', state
     new.run_for(0.2)
     assert len(peer.setpoints) == n and new.bridge.procedure is None   # no on_done either
     new.bridge.on_planner_state('LANDING')          # DONE -> LANDING: a new maneuver

@@ -364,9 +364,15 @@ def test_pilot_takeover_not_undone_by_the_old_maneuver(peer, make_bridge):
     rec.run_until(lambda: False, 1.5, each=lambda: rec.bridge.on_setpoint(hold))
     assert len(peer.setpoints) == n, "the old maneuver's hold was forwarded"
     assert np.linalg.norm(peer.enu_position() - left) < 0.3
-    assert not rec.bridge.status().guided
-    assert rec.bridge.gate.state.value == 'INTERRUPTED'
-    assert any('LANDING -> ABORTED: still interrupted' in t for t in rec.texts())
+    # The planner gave the maneuver up (ABORTED): READY for a new one, the old stream
+    # still refused; a new planner/start (LANDING) is forwarded without a new take-off.
+    assert rec.bridge.gate.state.value == 'READY'
+    assert rec.bridge.status().guided
+    assert any('LANDING -> ABORTED: the interrupted maneuver is over' in t
+               for t in rec.texts())
+    rec.bridge.on_planner_state('LANDING')
+    assert rec.bridge.gate.state.value == 'FORWARDING'
+    assert rec.bridge.on_setpoint(sp(left))[0]
 
 
 def test_takeoff_refused_until_the_ekf_has_a_position(make_bridge):

@@ -219,7 +219,7 @@ def test_link_loss_is_reported_not_resumed_and_reconnected(make_graph, rig):
         graph.spin_for(3.0)
         assert graph.bridge.bridge.counters.values.get('forwarded', 0) == forwarded, \
             'setpoints of the interrupted maneuver were forwarded after the link came back'
-        assert graph.state('vehicle/guided') is False
+        assert graph.bridge.bridge.gate.state.value != 'FORWARDING'
         events = ' | '.join(r[1] for r in graph.log.rows['vehicle/event'])
         assert 'link lost' in events, events
         assert graph.land_and_wait(40.0), 'could not land after the link came back'
