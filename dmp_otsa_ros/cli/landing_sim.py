@@ -152,10 +152,14 @@ def _run_sitl(args, say) -> int:
 
     from dmp_otsa_ros.sitl import SitlNotFound, SitlProcess
     from dmp_otsa_ros.sitl.graph import GroundStation, SitlGraph
+    from dmp_otsa_ros.nodes.dynamics_config import resolve_scenario
+    from dmp_otsa_ros.sim.scenario import load_scenario
+    from dmp_otsa_ros.sitl.graph import check_scenario
     scenario = args.scenario or DEFAULT_SITL_SCENARIO
-    try:
+    try:                                  # refuse a scenario before starting an autopilot
+        check_scenario(load_scenario(resolve_scenario(scenario)))
         sitl = SitlProcess()
-    except SitlNotFound as exc:
+    except (ValueError, SitlNotFound) as exc:
         print(f'landing_sim: error: {exc}', file=sys.stderr)
         return 1
     context = rclpy.Context()

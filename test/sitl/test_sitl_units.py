@@ -108,3 +108,12 @@ def test_sitl_flies_stationary_ground_pads_only():
     for name in ('ivc_moving_goal', 've_moving'):
         with pytest.raises(ValueError, match='moves|trigger'):
             check_scenario(load_scenario(resolve_scenario(name)))
+
+
+def test_landing_sim_sitl_refuses_before_starting_an_autopilot(monkeypatch, tmp_path, capsys):
+    from dmp_otsa_ros.cli import landing_sim
+    monkeypatch.setenv('ARDUPILOT_SITL', str(tmp_path / 'no-such-binary'))
+    assert landing_sim.main(['--autopilot', 'sitl', '--quiet']) == 1
+    assert 'no ArduPilot SITL found' in capsys.readouterr().err
+    assert landing_sim.main(['--autopilot', 'sitl', '--scenario', 'ivc_moving_goal']) == 1
+    assert 'its pad moves' in capsys.readouterr().err
