@@ -54,12 +54,18 @@ def node_answers(exe: Path, node: str, params: Path) -> None:
             if proc.poll() is not None or time.monotonic() > deadline:
                 out = proc.communicate(timeout=5)[0] if proc.poll() is not None else ''
                 fail(f'{exe.name} did not come up (exit {proc.poll()}):\n{out}')
-        future = client.call_async(ListParameters.Request())
         executor = rclpy.executors.SingleThreadedExecutor(context=ctx)
         executor.add_node(probe)
-        executor.spin_until_future_complete(future, timeout_sec=10.0)
+        # A service can be discovered before its reply writer has matched ours, and that
+        # first reply is then lost (DDS discovery is not atomic): ask again, 3 times.
+        for _ in range(3):
+            future = client.call_async(ListParameters.Request())
+            executor.spin_until_future_complete(future, timeout_sec=10.0)
+            if future.done():
+                break
+            client.remove_pending_request(future)
         if not future.done():
-            fail(f'{exe.name} did not answer list_parameters')
+            fail(f'{exe.name} did not answer list_parameters (3 requests, 10 s each)')
         names = future.result().result.names
         print(f'  {exe.name}: up, {len(names)} parameters')
     finally:
