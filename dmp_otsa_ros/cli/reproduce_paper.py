@@ -64,25 +64,53 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-class _Progress:
-    """One line per landing on stderr (rewritten in place on a terminal)."""
+def eta_text(done: int, total: int, elapsed: float) -> str:
+    """
+    Return ``done/total``, the percentage and the time left, estimated from ``elapsed`` s.
 
-    def __init__(self, total: int):
+    The estimate is the mean wall time per landing so far times the landings left.
+    """
+    left = max(total - done, 0)
+    pct = 100.0 * done / total if total else 100.0
+    if done <= 0:
+        eta = 'left ?'
+    else:
+        seconds = round(elapsed / done * left)
+        eta = f'left {seconds // 60:d}m{seconds % 60:02d}s'
+    return f'{done}/{total} {pct:3.0f}% {eta}'
+
+
+class _Progress:
+    """
+    One line per landing on stderr: done/total and the time left.
+
+    On a terminal the line is rewritten in place with a progress bar; piped, plain lines.
+    """
+
+    BAR = 20
+
+    def __init__(self, total: int, stream=None, clock=time.perf_counter):
         self.total = total
         self.done = 0
-        self.tty = sys.stderr.isatty()
+        self.stream = sys.stderr if stream is None else stream
+        self.tty = self.stream.isatty()
+        self.clock = clock
+        self.t0 = clock()
 
     def show(self, label: str, result) -> None:
         self.done += 1
         err = result.final_error_m * 100.0
-        text = (f'[{self.done:3d}/{self.total}] {label:34s} {result.mode:4s} '
+        eta = eta_text(self.done, self.total, self.clock() - self.t0)
+        text = (f'[{eta}] {label:34s} {result.mode:4s} '
                 f'{result.outcome:8s} end error {err:8.2f} cm  x{result.speedup:4.0f}')
         if self.tty:
+            n = self.BAR * self.done // max(self.total, 1)
+            bar = '#' * n + '-' * (self.BAR - n)
             end = '\n' if self.done == self.total else ''
-            sys.stderr.write('\r' + text[:120].ljust(120) + end)
+            self.stream.write('\r' + (bar + ' ' + text)[:140].ljust(140) + end)
         else:
-            sys.stderr.write(text + '\n')
-        sys.stderr.flush()
+            self.stream.write(text + '\n')
+        self.stream.flush()
 
 
 def _plan(directory: str, quick: bool):
