@@ -270,6 +270,7 @@ class Supervisor:
         self.dropped = {'vehicle/odometry': 0, 'goal/odometry': 0}
         self.goal_jumps = 0                   # pad estimate jumps > max_goal_jump, any state
         self.late_steps = 0                   # ticks whose gap exceeded the planner's max_step
+        self.ticks = 0                        # tick() calls (diagnostics: the tick rate)
 
     # -- inputs ---------------------------------------------------------------------------
 
@@ -391,6 +392,11 @@ class Supervisor:
         """Return the running time since the last ``topic`` message arrived (s)."""
         return self._run_at(now) - self._rx_run.get(topic, -math.inf)
 
+    def data_ages(self, now: float) -> dict:
+        """Return ``{topic: running time since its last message (s), or None if never}``."""
+        return {topic: (self._age(topic, now) if topic in self._rx_run else None)
+                for topic in ('vehicle/odometry', 'goal/odometry')}
+
     def _stale(self, now: float) -> Optional[str]:
         """Why the vehicle or goal data are not usable now, or None."""
         inputs = (('vehicle/odometry', self._vehicle, self.params.vehicle_timeout),
@@ -508,6 +514,7 @@ class Supervisor:
         """Advance the state machine to ``now`` (s); return what to publish."""
         if self._tick_now is not None and now < self._tick_now:
             self._stamps.clear()        # a clock reset: stamps start again (no ordering)
+        self.ticks += 1
         self._run = self._run_at(now)
         self._tick_now = now
         raw = self._stale(now)

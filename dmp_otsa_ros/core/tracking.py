@@ -196,6 +196,7 @@ class GoalTracker:
         self._candidate_hits = 0
         self.accepted = 0                # counters, for logs and tests
         self.rejected = 0
+        self.rejections: dict = {}       # reason -> poses rejected for it
         self.reinitialisations = 0
 
     # -- state --------------------------------------------------------------------------
@@ -329,6 +330,7 @@ class GoalTracker:
 
     def _reject(self, reason: str, detail: str) -> Verdict:
         self.rejected += 1
+        self.rejections[reason] = self.rejections.get(reason, 0) + 1
         return Verdict(False, reason, detail)
 
     # -- output -------------------------------------------------------------------------

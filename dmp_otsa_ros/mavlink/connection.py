@@ -61,6 +61,7 @@ class Connection:
         self.reopenable = mavfile is None and url.kind in REOPENABLE
         self.drops = 0
         self.reopens = 0
+        self.received = self.sent = 0    # messages, for diagnostics
         self.backoff = BACKOFF_FIRST
         self.next_try = math.inf
         # at start-up a link that cannot be opened is an error (the node refuses to start)
@@ -126,12 +127,15 @@ class Connection:
             self._try_reopen(now)
             return None
         try:
-            return self.mavfile.recv_msg()
+            msg = self.mavfile.recv_msg()
         except (OSError, ValueError) as exc:
             if self.url.kind in REOPENABLE:
                 self.drop(str(exc) or type(exc).__name__, now)
                 return None
             raise
+        if msg is not None:
+            self.received += 1
+        return msg
 
     def send(self, msg, now: float) -> bool:
         """Send ``msg``; False if the link is closed or the send failed (then it is dropped)."""
@@ -147,6 +151,7 @@ class Connection:
         if getattr(self.mavfile, 'portdead', False):     # pymavlink's serial write error
             self.drop('serial write failed (port gone)', now)
             return False
+        self.sent += 1
         return True
 
     def close(self):

@@ -157,6 +157,7 @@ class CommandManager:
         self.own_ids = own_ids
         self.pending: dict[int, CommandHandle] = {}      # in flight, by command id
         self.queued: dict[int, list[CommandHandle]] = {}
+        self.last_refused: CommandHandle | None = None   # refused or unanswered, latest
 
     def _transmit(self, handle: CommandHandle, now: float):
         handle.deadline = now + self.timeout
@@ -207,6 +208,7 @@ class CommandManager:
             handle.finish(True, f'{handle.name}: MAV_RESULT_ACCEPTED', msg.result)
         else:
             handle.finish(False, f'{handle.name} refused: {result_name(msg.result)}', msg.result)
+            self.last_refused = handle
         self._next(handle.command, now)
         return handle
 
@@ -223,6 +225,7 @@ class CommandManager:
                 del self.pending[command]
                 handle.finish(False, f'{handle.name}: no COMMAND_ACK after {handle.tries} '
                                      f'tries of {self.timeout:g} s (timeout)')
+                self.last_refused = handle
                 failed.append(handle)
                 self._next(command, now)
         return failed

@@ -52,11 +52,13 @@ from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
+from dmp_otsa_ros.core.diagnostics import DynamicsDiagnostics
 from dmp_otsa_ros.core.frames import yaw_to_quat_xyzw
 from dmp_otsa_ros.core.supervisor import MAX_ABS_POSITION, MAX_SPEED
 from dmp_otsa_ros.nodes.dynamics_config import SPECS, config
 from dmp_otsa_ros.ros import qos
 from dmp_otsa_ros.ros.convert import ns_to_time, odometry_to_msg, pose_to_msg, setpoint_from_msg
+from dmp_otsa_ros.ros.diagnostics import attach_diagnostics
 from dmp_otsa_ros.ros.parameters import NodeParameters
 from dmp_otsa_ros.sim.world import SimWorld
 from dmp_otsa_ros.ros.spin import run_node
@@ -99,6 +101,9 @@ class DynamicsNode(Node):
         self.sim_ns = 0                # simulated time (publish_clock) in ns
         self._timer = None
         self.reset()
+        diagnostics = DynamicsDiagnostics()
+        attach_diagnostics(self, lambda now: diagnostics.statuses(
+            now, self.world.time, self.refused_setpoints, self.lockstep_misses))
         self.get_logger().info(
             f"ready: scenario {self.scenario.name!r}, {self.cfg['rate_hz']:g} Hz, "
             + (f"publishing /clock at x{self.cfg['real_time_factor']:g}"

@@ -28,11 +28,13 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
+from dmp_otsa_ros.core.diagnostics import TrackerDiagnostics
 from dmp_otsa_ros.core.frames import yaw_to_quat_xyzw
 from dmp_otsa_ros.core.tracking import GoalTracker, TrackerParams
 from dmp_otsa_ros.nodes.goal_tracker_config import NODE_SPECS, SPECS
 from dmp_otsa_ros.ros import qos
 from dmp_otsa_ros.ros.convert import odometry_to_msg, pose_from_msg
+from dmp_otsa_ros.ros.diagnostics import attach_diagnostics
 from dmp_otsa_ros.ros.parameters import NodeParameters
 from dmp_otsa_ros.ros.spin import run_node
 
@@ -66,6 +68,8 @@ class GoalTrackerNode(Node):
         self._warned = {}         # reason -> (time of the last warning, poses since), >= 1 s
         self._publishing = False
         self._timer = self.create_timer(1.0 / self._cfg['publish_rate_hz'], self._publish)
+        diagnostics = TrackerDiagnostics(self.tracker)
+        attach_diagnostics(self, lambda now: diagnostics.statuses(now, self.refused))
         self.get_logger().info(f"ready: goal/pose in {self._cfg['frame_id']!r} -> "
                                f"goal/odometry at {self._cfg['publish_rate_hz']:g} Hz")
 

@@ -38,9 +38,11 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from dmp_otsa_ros.mavlink.bridge import Bridge
 from dmp_otsa_ros.mavlink.config import BRIDGE_PARAM_SPECS, BridgeConfig
+from dmp_otsa_ros.mavlink.diagnostics import BridgeDiagnostics
 from dmp_otsa_ros.mavlink.setpoint import Setpoint
 from dmp_otsa_ros.ros import qos
 from dmp_otsa_ros.ros.convert import odometry_to_msg, pose_from_msg, setpoint_from_msg
+from dmp_otsa_ros.ros.diagnostics import attach_diagnostics
 from dmp_otsa_ros.ros.parameters import NodeParameters, descriptor_from_spec
 from dmp_otsa_ros.ros.vehicle_status import (EVENT_QOS, EVENT_TOPIC, STATUS_TOPICS,
                                              event_message, status_messages)
@@ -80,6 +82,7 @@ class MavlinkBridgeNode(Node):
         self.create_service(Trigger, 'vehicle/land', self._on_land, callback_group=services)
         self.create_timer(1.0 / cfg.tick_rate_hz, self._tick)
         self.create_timer(1.0, lambda: self._publish_status(self.bridge.status()))
+        attach_diagnostics(self, BridgeDiagnostics(self.bridge).statuses)
         self.get_logger().info(
             f'ready: {cfg.fcu_url} as {cfg.system_id}/{cfg.component_id}, signing '
             f'{"on" if self.bridge.signing else "off"}, watchdog {cfg.setpoint_timeout:g} s '

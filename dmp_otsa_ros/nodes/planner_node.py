@@ -36,12 +36,14 @@ from std_msgs.msg import Bool, Float64, String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
+from dmp_otsa_ros.core.diagnostics import PlannerDiagnostics
 from dmp_otsa_ros.core.params import PLANNER_PARAM_SPECS, PlannerParams
 from dmp_otsa_ros.core.supervisor import (SUPERVISOR_PARAM_SPECS, State, Supervisor,
                                           SupervisorParams)
 from dmp_otsa_ros.ros import qos
 from dmp_otsa_ros.ros.convert import (float64_msg, odometry_from_msg, setpoint_to_msg,
                                       string_msg)
+from dmp_otsa_ros.ros.diagnostics import attach_diagnostics
 from dmp_otsa_ros.ros.parameters import NodeParameters
 from dmp_otsa_ros.ros.spin import run_node
 
@@ -78,6 +80,7 @@ class PlannerNode(Node):
         self._rate = self.supervisor.planner_params.rate_hz
         self._timer = self.create_timer(1.0 / self._rate, self._tick)
         self.create_timer(1.0, self._publish_state)
+        attach_diagnostics(self, PlannerDiagnostics(self.supervisor).statuses)
         self._publish_state()
         self.get_logger().info(
             f'ready: {self._rate:g} Hz, mode {self.supervisor.planner_params.mode}, trigger '
