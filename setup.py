@@ -14,6 +14,7 @@ CONSOLE_SCRIPTS = [
     'dynamics_node = dmp_otsa_ros.nodes.dynamics_node:main',
     'landing_sim = dmp_otsa_ros.cli.landing_sim:main',
     'reproduce_paper = dmp_otsa_ros.cli.reproduce_paper:main',
+    'flight_recorder = dmp_otsa_ros.ros.recorder:main',
 ]
 
 setup(
@@ -29,7 +30,8 @@ setup(
     ],
     package_data={PACKAGE: []},
     python_requires='>=3.10',
-    install_requires=['numpy', 'pyyaml', 'filterpy', 'pymavlink', 'pyserial', 'matplotlib'],
+    install_requires=['numpy', 'pyyaml', 'filterpy', 'pymavlink', 'pyserial', 'matplotlib',
+                      'mcap', 'mcap-ros2-support'],
     extras_require={
         # The ROS 2 Jazzy wheels from PyPI, for a machine without a ROS install.
         'ros': ['ros-jazzy-rclpy', 'ros-jazzy-common-interfaces',

@@ -20,7 +20,10 @@ and writes to ``--out`` (default ``out/landing_sim``):
 * ``topics/<topic>.csv`` -- every message of every topic (``t_rx`` = arrival time
   on the simulated clock, then the message's fields; ENU, SI);
 * ``truth.csv`` -- the simulator's ground truth every tick;
-* ``result.json`` -- the result object.
+* ``result.json`` -- the result object;
+* ``run.mcap`` -- every message of every topic as it went over DDS (CDR with the
+  ROS 2 message definitions: ``ros2 bag info``, Foxglove, PlotJuggler and the
+  ``mcap`` CLI open it), from :class:`dmp_otsa_ros.ros.recorder.FlightRecorder`.
 
 ``--autopilot sitl`` flies the same graph on a real ArduPilot instead of the
 simulated airframe: an ``arducopter`` SITL process (``$ARDUPILOT_SITL``, else
@@ -169,7 +172,8 @@ def _run_sitl(args, say) -> int:
         gcs = GroundStation(sitl.gcs_url)
         try:
             graph = SitlGraph(sitl.url, gcs, scenario, args.mode, context=context,
-                              seed=args.seed, on_done=args.on_done, say=say)
+                              seed=args.seed, on_done=args.on_done, say=say,
+                              record=os.path.join(args.out, 'run.mcap'))
         except ValueError as exc:
             print(f'landing_sim: error: {exc}', file=sys.stderr)
             return 1
@@ -186,7 +190,7 @@ def _run_sitl(args, say) -> int:
         with open(os.path.join(args.out, 'result.json'), 'w', encoding='utf-8') as f:
             json.dump(result, f, indent=2)
         print(f'wrote {len(paths)} files to {args.out} (landing_sim.png, topics/, truth.csv, '
-              'result.json)', flush=True)
+              'result.json; run.mcap when the graph closes)', flush=True)
         if args.json:
             print(json.dumps(result), flush=True)
         return 0
@@ -223,7 +227,8 @@ def main(argv=None) -> int:
         try:
             graph = SimGraph(args.scenario, args.mode, speed, context=context,
                              namespace=args.namespace, seed=args.seed, executor=args.executor,
-                             progress=lambda f: say(_progress_line(f)))
+                             progress=lambda f: say(_progress_line(f)),
+                             record=os.path.join(args.out, 'run.mcap'))
         except ValueError as exc:
             print(f'landing_sim: error: {exc}', file=sys.stderr)
             return 1
@@ -242,7 +247,7 @@ def main(argv=None) -> int:
         with open(os.path.join(args.out, 'result.json'), 'w', encoding='utf-8') as f:
             json.dump(result, f, indent=2)
         print(f'wrote {os.path.join(args.out, "landing_sim.png")}, {len(paths) - 2} topic '
-              f'CSVs in {os.path.join(args.out, "topics")}, truth.csv, result.json '
+              f'CSVs in {os.path.join(args.out, "topics")}, truth.csv, result.json, run.mcap '
               f'({time.monotonic() - wall0:.1f} s)', flush=True)
         if args.json:
             print(json.dumps(result), flush=True)

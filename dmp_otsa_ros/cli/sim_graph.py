@@ -50,6 +50,7 @@ from dmp_otsa_ros.nodes.dynamics_node import DynamicsNode
 from dmp_otsa_ros.nodes.goal_tracker_node import GoalTrackerNode
 from dmp_otsa_ros.nodes.planner_node import PlannerNode
 from dmp_otsa_ros.ros import qos
+from dmp_otsa_ros.ros.recorder import recorders
 from dmp_otsa_ros.ros.convert import (odometry_from_msg, pose_from_msg, setpoint_from_msg,
                                       time_to_sec)
 from dmp_otsa_ros.sim.scenario import load_scenario, scenario_dir
@@ -211,6 +212,9 @@ class SimGraph:
     executor : {'single', 'events'}
         rclpy's SingleThreadedExecutor (what ``rclpy.spin`` and the nodes' ``main()``
         use) or ``rclpy.experimental.EventsExecutor`` (about 1.6 x faster here).
+    record : str, optional
+        Record every topic into this MCAP file (:mod:`dmp_otsa_ros.ros.recorder`),
+        finished by :meth:`close`.
 
     """
 
@@ -218,7 +222,8 @@ class SimGraph:
                  context, namespace: Optional[str] = None, seed: Optional[int] = None,
                  planner_overrides: Optional[dict] = None,
                  dynamics_overrides: Optional[dict] = None,
-                 progress: Optional[Callable[[dict], None]] = None, executor: str = 'single'):
+                 progress: Optional[Callable[[dict], None]] = None, executor: str = 'single',
+                 record: Optional[str] = None):
         self.path = resolve_scenario(scenario)
         self.scenario = load_scenario(self.path)
         self.mode, self.speed, self.progress = mode, speed, progress
@@ -256,7 +261,8 @@ class SimGraph:
         self.planner = PlannerNode(parameter_overrides=_parameters(planner), **kw)
         self.tracker = GoalTrackerNode(parameter_overrides=_parameters(tracker), **kw)
         self.log = TopicLog(parameter_overrides=_parameters(common), **kw)
-        self.nodes = [self.dynamics, self.planner, self.tracker, self.log]
+        self.nodes = [self.dynamics, self.planner, self.tracker, self.log] + recorders(
+            record, parameter_overrides=_parameters(common), **kw)   # MCAP of every topic
         for node in self.nodes:
             self.executor.add_node(node)
         self.truth: list = []

@@ -47,6 +47,7 @@ from dmp_otsa_ros.nodes.mavlink_bridge_node import MavlinkBridgeNode
 from dmp_otsa_ros.nodes.planner_node import PlannerNode
 from dmp_otsa_ros.ros import qos
 from dmp_otsa_ros.ros.convert import pose_to_msg
+from dmp_otsa_ros.ros.recorder import recorders
 from dmp_otsa_ros.sim.scenario import Scenario, load_scenario
 from dmp_otsa_ros.sitl.gcs import PAPER_MASS, GroundStation
 
@@ -178,6 +179,7 @@ class SitlGraph:
                  context, seed: Optional[int] = None, planner: bool = True,
                  on_done: Optional[str] = None, planner_overrides: Optional[dict] = None,
                  bridge_overrides: Optional[dict] = None, yaw: Optional[float] = None,
+                 record: Optional[str] = None,
                  say: Callable[[str], None] = lambda text: None):
         self.path = resolve_scenario(scenario)
         self.scenario = sc = load_scenario(self.path)
@@ -197,7 +199,8 @@ class SitlGraph:
             context=context)
         self.pad = PadPublisher(sc, seed, context=context)
         self.log = TopicLog(topics=SITL_TOPICS, context=context)
-        self.nodes: List[Node] = [self.bridge, self.tracker, self.pad, self.log]
+        self.nodes: List[Node] = [self.bridge, self.tracker, self.pad, self.log] + recorders(
+            record, context=context)    # MCAP of every topic (ros/recorder.py)
         self.planner = None
         if planner:
             values = {**params_from_file(config_path('planner.yaml'), 'planner_node'),

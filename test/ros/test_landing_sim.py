@@ -7,7 +7,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import yaml
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
 
 ROOT = Path(__file__).resolve().parents[2]
 KEYS = {'scenario', 'mode', 'landed', 'final_error_m', 'final_error_xy_m', 'duration_s',
@@ -55,6 +58,17 @@ def test_short_scenario_json_files_and_exit_status(tmp_path):
                  'planner_phase', 'planner_tau', 'clock'):
         assert (out / 'topics' / f'{name}.csv').exists()
     assert (out / 'truth.csv').exists()
+    # run.mcap: every topic of the graph, the setpoints as in the CSV
+    with open(out / 'run.mcap', 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        topics = {c.topic for c in reader.get_summary().channels.values()}
+        setpoints = [m for _, c, _, m in reader.iter_decoded_messages(
+            topics=['/planner/setpoint'], log_time_order=True)]
+    assert {'/clock', '/diagnostics', '/vehicle/odometry', '/goal/pose', '/goal/odometry',
+            '/planner/setpoint', '/planner/state', '/planner/phase', '/planner/tau'} <= topics
+    assert len(setpoints) == len(rows) - 1
+    first = setpoints[0].points[0].transforms[0].translation
+    assert [first.x, first.y, first.z] == pytest.approx([float(v) for v in rows[1][2:5]])
 
 
 def test_bad_scenario_is_an_error_naming_it(tmp_path):
