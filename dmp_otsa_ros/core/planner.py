@@ -30,6 +30,7 @@ by the data timeouts of :mod:`dmp_otsa_ros.core.supervisor`, not here.
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 from enum import Enum
@@ -208,6 +209,38 @@ class LandingPlanner:
         return PlannerStep(np.array(y), np.array(v), np.array(acc), self._yaw(goal_yaw), s,
                            tau, self.scaling.tau_g, self.scaling.error, self.time,
                            self.outcome, dt)
+
+    def rollout(self, goal, goal_velocity, goal_yaw: float | None = None, step: float = 0.02,
+                max_points: int = 5000) -> tuple[np.ndarray, np.ndarray]:
+        """
+        Return the rest of the maneuver as it would fly if nothing disturbed it.
+
+        From the current state (y, z, s, tau, tau_g, e_t) a copy of the planner is
+        stepped by ``step`` s with the vehicle on its reference (no tracking error:
+        e_t decays by eq. 23 and tau follows eq. 21) and the pad moving on from
+        ``goal`` at ``goal_velocity``, until the phase reaches ``s_end``, a ceiling
+        is crossed or ``max_points`` are made. The live planner is not changed.
+        Returns ``(positions (n, 3), yaws (n,))``, the first row the current setpoint.
+        """
+        if self.outcome is None:
+            raise RuntimeError('rollout() before start(): no maneuver is running')
+        if not (isinstance(step, (int, float)) and 0.0 < step < math.inf):
+            raise ValueError(f'step = {step!r} s is out of range: allowed a finite step > 0')
+        goal = np.array(_vec3('goal', goal))
+        goal_velocity = np.array(_vec3('goal_velocity', goal_velocity))
+        twin = copy.copy(self)
+        twin.scaling = copy.copy(self.scaling)
+        twin._y, twin._z, twin._v = list(self._y), list(self._z), list(self._v)
+        twin._substep = twin.max_step = float(step)    # one sub-step per step: no error
+        yaw = self._yaw(goal_yaw)
+        positions, yaws = [list(self._y)], [yaw]
+        t = 0.0
+        while twin.outcome is Outcome.RUNNING and len(positions) < max_points:
+            t += step
+            out = twin.step(step, twin._y, goal + goal_velocity * t, goal_velocity, goal_yaw)
+            positions.append(out.position.tolist())
+            yaws.append(out.yaw)
+        return np.array(positions), np.array(yaws)
 
     def _yaw(self, goal_yaw) -> float:
         """Hold the start yaw, or turn with the phase to the pad's heading."""

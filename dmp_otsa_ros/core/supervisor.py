@@ -392,6 +392,32 @@ class Supervisor:
         """Return the running time since the last ``topic`` message arrived (s)."""
         return self._run_at(now) - self._rx_run.get(topic, -math.inf)
 
+    def pad_estimate(self, now: float):
+        """Return the pad's (position, velocity, yaw) extrapolated to ``now``, or None."""
+        return None if self._goal is None else self._goal_now(now)
+
+    @property
+    def vehicle_position(self) -> Optional[np.ndarray]:
+        """Return the last accepted vehicle position (m), or None."""
+        return None if self._vehicle is None else self._vehicle[1].copy()
+
+    @property
+    def last_command(self) -> Optional[Command]:
+        """Return the last setpoint decided (published unless gated), or None."""
+        return self._last
+
+    def remaining_path(self, now: float, step: float = 0.02):
+        """
+        Return the rest of the maneuver from now, ``(positions (n, 3), yaws (n,))``.
+
+        None unless LANDING. The planner's :meth:`~.planner.LandingPlanner.rollout`
+        with the pad extrapolated to ``now``; the live maneuver is not changed.
+        """
+        if self.state is not State.LANDING or self._goal is None:
+            return None
+        goal, goal_velocity, goal_yaw = self._goal_now(now)
+        return self.planner.rollout(goal, goal_velocity, goal_yaw, step)
+
     def data_ages(self, now: float) -> dict:
         """Return ``{topic: running time since its last message (s), or None if never}``."""
         return {topic: (self._age(topic, now) if topic in self._rx_run else None)

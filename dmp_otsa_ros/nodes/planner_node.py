@@ -14,7 +14,9 @@ Topics (QoS from :mod:`dmp_otsa_ros.ros.qos`)
          LANDING, DONE and ABORTED-with-hold, never while ``vehicle/guided`` is false
          (no ``vehicle/guided`` publisher: never gated); ``planner/state`` (String,
          STATE_PUB_QOS) on every change and at 1 Hz; ``planner/phase``,
-         ``planner/tau`` (Float64, TELEMETRY_QOS) every LANDING tick.
+         ``planner/tau`` (Float64, TELEMETRY_QOS) every LANDING tick; with
+         ``publish_plan``, ``planner/path`` and ``planner/markers`` at ``plan_rate_hz``
+         (:mod:`dmp_otsa_ros.ros.plan_publisher`); ``/diagnostics`` at 1 Hz.
 Services: ``planner/start``, ``planner/abort`` (std_srvs/Trigger).
 Parameters: every planner parameter of docs/interface.md (PLANNER_PARAM_SPECS) and the
 supervisor's (SUPERVISOR_PARAM_SPECS), with descriptors and ranges; an
@@ -38,6 +40,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from dmp_otsa_ros.core.diagnostics import PlannerDiagnostics
 from dmp_otsa_ros.core.params import PLANNER_PARAM_SPECS, PlannerParams
+from dmp_otsa_ros.core.plan_view import PLAN_VIEW_SPECS
 from dmp_otsa_ros.core.supervisor import (SUPERVISOR_PARAM_SPECS, State, Supervisor,
                                           SupervisorParams)
 from dmp_otsa_ros.ros import qos
@@ -45,9 +48,11 @@ from dmp_otsa_ros.ros.convert import (float64_msg, odometry_from_msg, setpoint_t
                                       string_msg)
 from dmp_otsa_ros.ros.diagnostics import attach_diagnostics
 from dmp_otsa_ros.ros.parameters import NodeParameters
+from dmp_otsa_ros.ros.plan_publisher import PlanPublisher
 from dmp_otsa_ros.ros.spin import run_node
 
-SPECS = tuple(PLANNER_PARAM_SPECS.values()) + tuple(SUPERVISOR_PARAM_SPECS.values())
+SPECS = tuple(PLANNER_PARAM_SPECS.values()) + tuple(SUPERVISOR_PARAM_SPECS.values()) + \
+    tuple(PLAN_VIEW_SPECS.values())
 
 
 def _config(values: dict):
@@ -81,6 +86,7 @@ class PlannerNode(Node):
         self._timer = self.create_timer(1.0 / self._rate, self._tick)
         self.create_timer(1.0, self._publish_state)
         attach_diagnostics(self, PlannerDiagnostics(self.supervisor).statuses)
+        self.plan = PlanPublisher(self, self.supervisor, lambda: self._params.values)
         self._publish_state()
         self.get_logger().info(
             f'ready: {self._rate:g} Hz, mode {self.supervisor.planner_params.mode}, trigger '

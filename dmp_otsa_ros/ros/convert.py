@@ -36,10 +36,11 @@ from typing import Any, Optional
 
 import numpy as np
 from builtin_interfaces.msg import Time as TimeMsg
-from geometry_msgs.msg import PoseStamped, Transform, Twist
-from nav_msgs.msg import Odometry
-from std_msgs.msg import Float64, String
+from geometry_msgs.msg import Point, PoseStamped, Transform, Twist
+from nav_msgs.msg import Odometry, Path
+from std_msgs.msg import Float64, Header, String
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+from visualization_msgs.msg import Marker, MarkerArray
 
 from dmp_otsa_ros.core.frames import (BODY_FRAME, GOAL_CHILD_FRAME, WORLD_FRAME,
                                       quat_xyzw_to_rotation, quat_xyzw_to_yaw,
@@ -51,7 +52,7 @@ __all__ = [
     'OdometryData', 'odometry_to_msg', 'odometry_from_msg',
     'PoseData', 'pose_to_msg', 'pose_from_msg',
     'Setpoint', 'setpoint_to_msg', 'setpoint_from_msg',
-    'float64_msg', 'string_msg', 'finite_vector',
+    'float64_msg', 'string_msg', 'finite_vector', 'path_to_msg', 'plan_markers_to_msg',
 ]
 
 _NS = 1_000_000_000
@@ -428,3 +429,95 @@ def float64_msg(value: float) -> Float64:
 def string_msg(text: str) -> String:
     """std_msgs/String."""
     return String(data=str(text))
+
+
+# ------------------------------------------------------------- the plan, visible
+
+_PLAN_NS = 'planner'
+_MARKER_IDS = {'pad': 0, 'setpoint': 1, 'error circle': 2}
+
+
+def path_to_msg(stamp, positions, yaws, step: float, *, frame_id: str = WORLD_FRAME) -> Path:
+    """
+    Build the nav_msgs/Path of a rolled-out plan: pose ``i`` stamped ``stamp + i step``.
+
+    ``positions`` (n, 3) m and ``yaws`` (n,) rad; ValueError if any is not finite.
+    """
+    pts = np.asarray(positions, dtype=float)
+    yaw = np.asarray(yaws, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 3 or yaw.shape != (len(pts),):
+        raise ValueError(f'path has shapes {pts.shape} and {yaw.shape}: expected (n, 3), (n,)')
+    if not (np.all(np.isfinite(pts)) and np.all(np.isfinite(yaw))):
+        raise ValueError('path has non-finite points')
+    t0 = time_to_ns(to_time_msg(stamp))
+    step_ns = round(float(step) * _NS)
+    msg = Path()
+    msg.header.stamp = ns_to_time(t0)
+    msg.header.frame_id = frame_id
+    qz, qw = np.sin(0.5 * yaw).tolist(), np.cos(0.5 * yaw).tolist()   # pure-yaw quaternions
+    for i, (x, y, z) in enumerate(pts.tolist()):
+        pose = PoseStamped()
+        pose.header.stamp = ns_to_time(t0 + i * step_ns)
+        pose.header.frame_id = frame_id
+        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = x, y, z
+        pose.pose.orientation.z, pose.pose.orientation.w = qz[i], qw[i]
+        msg.poses.append(pose)
+    return msg
+
+
+def _marker(header, key: str, kind: int, rgba) -> Marker:
+    m = Marker(header=header, ns=_PLAN_NS, id=_MARKER_IDS[key], type=kind, action=Marker.ADD)
+    m.color.r, m.color.g, m.color.b, m.color.a = (float(c) for c in rgba)
+    m.pose.orientation.w = 1.0
+    return m
+
+
+def _deleted(header, key: str) -> Marker:
+    return Marker(header=header, ns=_PLAN_NS, id=_MARKER_IDS[key], action=Marker.DELETE)
+
+
+def plan_markers_to_msg(stamp, pad, pad_yaw: float, pad_size: float, setpoint, vehicle,
+                        error: float, *, frame_id: str = WORLD_FRAME,
+                        circle_points: int = 36) -> MarkerArray:
+    """
+    Build planner/markers: the pad (a flat box ``pad_size`` wide), the setpoint, the error circle.
+
+    The error circle is a horizontal ring of radius ``error`` (m) around the vehicle.
+    An item that is None (not known yet) is sent as a DELETE of its marker, so an
+    old one does not stay on the screen.
+    """
+    header = Header(stamp=to_time_msg(stamp), frame_id=frame_id)
+    out = MarkerArray()
+    if pad is None:
+        out.markers.append(_deleted(header, 'pad'))
+    else:
+        m = _marker(header, 'pad', Marker.CUBE, (0.1, 0.7, 0.2, 0.6))
+        _set_xyz(m.pose.position, finite_vector('pad position', pad))
+        q = yaw_to_quat_xyzw(float(pad_yaw))
+        o = m.pose.orientation
+        o.x, o.y, o.z, o.w = (float(c) for c in q)
+        m.scale.x = m.scale.y = float(pad_size)
+        m.scale.z = 0.02
+        out.markers.append(m)
+    if setpoint is None:
+        out.markers.append(_deleted(header, 'setpoint'))
+    else:
+        m = _marker(header, 'setpoint', Marker.SPHERE, (0.1, 0.3, 1.0, 0.9))
+        _set_xyz(m.pose.position, finite_vector('setpoint position', setpoint))
+        m.scale.x = m.scale.y = m.scale.z = 0.08
+        out.markers.append(m)
+    if vehicle is None:
+        out.markers.append(_deleted(header, 'error circle'))
+    else:
+        centre = finite_vector('vehicle position', vehicle)
+        radius = float(error)
+        if not math.isfinite(radius) or radius < 0.0:
+            raise ValueError(f'error circle radius {radius!r} is invalid: expected >= 0 m')
+        m = _marker(header, 'error circle', Marker.LINE_STRIP, (1.0, 0.4, 0.0, 0.9))
+        m.scale.x = 0.01                                    # line width
+        angles = np.linspace(0.0, 2.0 * math.pi, circle_points + 1)
+        m.points = [Point(x=float(centre[0] + radius * math.cos(a)),
+                          y=float(centre[1] + radius * math.sin(a)), z=float(centre[2]))
+                    for a in angles]
+        out.markers.append(m)
+    return out

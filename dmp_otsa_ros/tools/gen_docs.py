@@ -34,8 +34,10 @@ DEFAULT_DOC = Path(__file__).resolve().parents[2] / 'docs' / 'nodes.md'
 
 def _planner_node() -> Sequence[ParamSpec]:
     from dmp_otsa_ros.core.params import PLANNER_PARAM_SPECS
+    from dmp_otsa_ros.core.plan_view import PLAN_VIEW_SPECS
     from dmp_otsa_ros.core.supervisor import SUPERVISOR_PARAM_SPECS
-    return tuple(PLANNER_PARAM_SPECS.values()) + tuple(SUPERVISOR_PARAM_SPECS.values())
+    return tuple(PLANNER_PARAM_SPECS.values()) + tuple(SUPERVISOR_PARAM_SPECS.values()) + \
+        tuple(PLAN_VIEW_SPECS.values())
 
 
 def _goal_tracker_node() -> Sequence[ParamSpec]:

@@ -330,3 +330,37 @@ def test_property_lands_on_the_goal_after_a_moderate_error(start, goal, push, mo
     assert hist[-1].outcome is Outcome.DONE
     assert max(h.tau for h in hist) < 45.0
     assert np.linalg.norm(hist[-1].position - goal) < 0.02 + 0.01 * np.linalg.norm(goal - start)
+
+
+def test_rollout_starts_at_the_setpoint_ends_at_the_goal_and_leaves_the_planner_alone():
+    p = LandingPlanner(PlannerParams())
+    goal = np.array([1.0, -1.0, 0.1])
+    p.start(np.array([0.0, 0.0, 1.5]), goal)
+    for _ in range(60):                        # some way in, with a tracking error
+        p.step(0.01, p.reference + [0.05, 0.0, 0.0], goal, np.zeros(3))
+    state = (p.s, p.tau, p.tau_g, p.error, p.time, p.reference.tolist(), p.outcome)
+    path, yaws = p.rollout(goal, np.zeros(3), step=0.01)
+    assert state == (p.s, p.tau, p.tau_g, p.error, p.time, p.reference.tolist(), p.outcome)
+    assert np.array_equal(path[0], p.reference)
+    assert np.linalg.norm(path[-1] - goal) < 0.005
+    assert yaws.shape == (len(path),)
+    # undisturbed flight at the planner's own rate is the rollout, point for point
+    flown = [p.reference]
+    while p.outcome is Outcome.RUNNING:
+        p.step(0.01, p.reference, goal, np.zeros(3))
+        flown.append(p.reference)
+    assert len(flown) == len(path)
+    assert np.allclose(np.array(flown), path, atol=1e-12)
+
+
+def test_rollout_follows_a_moving_goal_and_refuses_a_bad_step():
+    p = LandingPlanner(PlannerParams())
+    with pytest.raises(RuntimeError):
+        p.rollout(np.zeros(3), np.zeros(3))
+    goal, gv = np.array([1.0, 0.0, 0.1]), np.array([0.3, 0.0, 0.0])
+    p.start(np.array([0.0, 0.0, 1.5]), goal, gv)
+    path, _ = p.rollout(goal, gv, step=0.02)
+    duration = 0.02 * (len(path) - 1)
+    assert np.linalg.norm(path[-1] - (goal + gv * duration)) < 0.05
+    with pytest.raises(ValueError, match='step'):
+        p.rollout(goal, gv, step=0.0)

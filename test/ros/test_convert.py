@@ -143,3 +143,22 @@ def test_validate_value_covers_bool_and_string_kinds():
     with pytest.raises(ValueError, match="'frame'"):
         validate_value(name, '')
     assert descriptor_from_spec(flag).type == ParameterType.PARAMETER_BOOL
+
+
+def test_plan_path_and_markers_refuse_nan_and_delete_what_is_unknown():
+    from visualization_msgs.msg import Marker
+
+    from dmp_otsa_ros.ros.convert import path_to_msg, plan_markers_to_msg
+    path = path_to_msg(2.0, [[0.0, 0.0, 1.0], [0.5, 0.0, 0.5]], [0.0, math.pi / 2], 0.05)
+    assert [p.header.stamp.nanosec for p in path.poses] == [0, 50_000_000]
+    q = path.poses[1].pose.orientation
+    assert (q.z, q.w) == pytest.approx((math.sin(math.pi / 4), math.cos(math.pi / 4)))
+    with pytest.raises(ValueError, match='non-finite'):
+        path_to_msg(2.0, [[0.0, math.nan, 1.0]], [0.0], 0.05)
+    markers = plan_markers_to_msg(2.0, None, 0.0, 1.0, None, (0.0, 0.0, 1.0), 0.1)
+    actions = {m.id: m.action for m in markers.markers}
+    assert actions == {0: Marker.DELETE, 1: Marker.DELETE, 2: Marker.ADD}
+    ring = markers.markers[2].points
+    assert all(math.hypot(p.x, p.y) == pytest.approx(0.1) and p.z == 1.0 for p in ring)
+    with pytest.raises(ValueError, match='radius'):
+        plan_markers_to_msg(2.0, None, 0.0, 1.0, None, (0.0, 0.0, 1.0), math.nan)
