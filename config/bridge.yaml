@@ -41,7 +41,8 @@ mavlink_bridge_node:
     touchdown_speed: 0.3       # m/s, on_done "disarm" descent
     touchdown_timeout: 10.0    # s, then LAND mode
     # Motion capture to EKF3
-    mocap_message: "vision_position_estimate"   # or "none"
+    mocap_message: "vision_position_estimate"   # or "odometry", "none"
+    mocap_quality: 0           # ODOMETRY quality (0 unknown .. 100 best)
     mocap_max_rate_hz: 50.0    # Hz, 0: every pose
     set_ekf_origin: false      # send SET_GPS_GLOBAL_ORIGIN on link up (no GPS indoors)
     ekf_origin: [0.0, 0.0, 0.0]   # latitude deg, longitude deg, altitude m AMSL

@@ -16,7 +16,7 @@ per job; each file of this package is one of them:
 ``gate.py``                 the setpoint gate (a state machine) and the limits
 ``watchdog.py``             the setpoint watchdog and the hold
 ``procedures.py``           take-off, land, ``on_done`` touchdown, mode switches
-``mocap.py``                motion capture -> VISION_POSITION_ESTIMATE
+``mocap.py``                motion capture -> VISION_POSITION_ESTIMATE or ODOMETRY
 ``setpoint.py``             SET_POSITION_TARGET_LOCAL_NED encoding and limits
 ``telemetry.py``            message decoding, frames, boot-time mapping
 ==========================  ===========================================================
@@ -328,7 +328,7 @@ class Bridge:
 
     def on_mocap(self, stamp: float, position, orientation, frame_id: str,
                  ros_now: float | None = None) -> tuple[bool, str]:
-        """Forward a motion-capture pose (ENU, xyzw) as VISION_POSITION_ESTIMATE."""
+        """Forward a motion-capture pose (ENU, xyzw) as ``mocap_message`` says."""
         self.now = self.clock()
         return self.mocap.on_pose(stamp, position, orientation, frame_id, ros_now)
 

@@ -85,8 +85,12 @@ _SPECS = (
     _S('touchdown_timeout', 10.0, 'float', "on_done 'disarm': switch to LAND if not on the "
        'ground by then', 1.0, 120.0, unit='s'),
     _S('mocap_message', 'vision_position_estimate', 'choice', 'how vehicle/mocap_pose goes to '
-       "the autopilot's EKF3: 'vision_position_estimate' or 'none'",
-       choices=('vision_position_estimate', 'none')),
+       "the autopilot's EKF3: 'vision_position_estimate', 'odometry' (ODOMETRY, the message "
+       "ArduPilot's non-GPS guide prefers: pose and velocity, the velocity from consecutive "
+       "poses) or 'none'", choices=('vision_position_estimate', 'odometry', 'none')),
+    _S('mocap_quality', 0, 'int', "mocap_message 'odometry': the ODOMETRY quality field (0 = "
+       'unknown, 1 worst .. 100 best); ArduPilot fuses poses with quality >= VISO_QUAL_MIN',
+       0, 100),
     _S('mocap_max_rate_hz', 50.0, 'float', 'send at most this many mocap poses per second '
        '(0: every pose)', 0.0, 1000.0, unit='Hz'),
     _S('set_ekf_origin', False, 'bool', 'send SET_GPS_GLOBAL_ORIGIN (ekf_origin) when the link '
@@ -145,6 +149,7 @@ class BridgeConfig:
     touchdown_timeout: float = _default('touchdown_timeout')
     mocap_message: str = _default('mocap_message')
     mocap_max_rate_hz: float = _default('mocap_max_rate_hz')
+    mocap_quality: int = _default('mocap_quality')
     set_ekf_origin: bool = _default('set_ekf_origin')
     ekf_origin: tuple = _default('ekf_origin')
 

@@ -121,7 +121,8 @@ class BridgeDiagnostics:
         dropped, _ = self._delta('mocap_dropped', now, self._count('dropped_mocap'))
         _, rate = self._delta('mocap_sent', now, self._count('mocap_sent'))
         pairs = (('mocap_message', kind), ('send rate (Hz)', rate),
-                 ('sent', self._count('mocap_sent')), ('dropped', self._count('dropped_mocap')))
+                 ('sent', self._count('mocap_sent')), ('dropped', self._count('dropped_mocap')),
+                 ('priming the velocity (odometry)', self._count('mocap_priming')))
         if kind == 'none':
             return Status(f'{self.node}: mocap', OK, 'off (mocap_message: none)', figures(pairs))
         level = WARN if dropped else OK

@@ -1,6 +1,8 @@
 """
 Vehicle state in (LOCAL_POSITION_NED, ATTITUDE_QUATERNION), motion capture out, time.
 
+Motion capture goes out as VISION_POSITION_ESTIMATE or ODOMETRY (:func:`odometry_estimate`).
+
 Conversions go through :mod:`dmp_otsa_ros.core.frames`: NED -> ENU for position
 and velocity, FRD-in-NED -> FLU-in-ENU for the attitude, FRD -> FLU for body
 rates, MAVLink ``(w, x, y, z)`` -> ROS ``(x, y, z, w)``. No ROS here.
@@ -30,7 +32,7 @@ from dmp_otsa_ros.mavlink.protocol import mav
 __all__ = [
     'MAX_POSITION_M', 'MAX_SPEED_MPS', 'MAX_RATE_RADPS', 'QUAT_NORM_TOLERANCE',
     'BootTimeMapper', 'OdometrySample', 'decode_local_position', 'decode_attitude',
-    'odometry_sample', 'vision_position_estimate', 'euler_from_quat_xyzw',
+    'odometry_sample', 'vision_position_estimate', 'odometry_estimate', 'euler_from_quat_xyzw',
 ]
 
 #: A LOCAL_POSITION_NED farther than this from the EKF origin is implausible (m).
@@ -162,14 +164,8 @@ def euler_from_quat_xyzw(q) -> tuple[float, float, float]:
     return roll, pitch, yaw
 
 
-def vision_position_estimate(usec: int, position_enu, q_enu_flu, reset_counter: int = 0):
-    """
-    VISION_POSITION_ESTIMATE of a motion-capture pose (ENU ``map``, FLU body).
-
-    Position NED (m), attitude as roll/pitch/yaw of FRD in NED (rad); the
-    covariance is sent as unknown (first element NaN, as the message defines).
-    Raises ValueError for a non-finite pose or a quaternion that is not unit.
-    """
+def _mocap_pose(position_enu, q_enu_flu) -> tuple[np.ndarray, np.ndarray]:
+    """Return a checked mocap pose as (position NED, quaternion FRD-in-NED xyzw)."""
     pos = _check_finite('mocap position', position_enu)
     q = _check_finite('mocap orientation', q_enu_flu)
     if pos.shape != (3,) or q.shape != (4,):
@@ -178,9 +174,55 @@ def vision_position_estimate(usec: int, position_enu, q_enu_flu, reset_counter: 
     if abs(norm - 1.0) > QUAT_NORM_TOLERANCE:
         raise ValueError(f'mocap orientation {q.tolist()} has norm {norm:.3f}, '
                          'not a unit quaternion')
-    ned = enu_to_ned(pos)
-    roll, pitch, yaw = euler_from_quat_xyzw(quat_enu_flu_to_ned_frd(q))
+    return enu_to_ned(pos), quat_enu_flu_to_ned_frd(q / norm)
+
+
+def vision_position_estimate(usec: int, position_enu, q_enu_flu, reset_counter: int = 0):
+    """
+    VISION_POSITION_ESTIMATE of a motion-capture pose (ENU ``map``, FLU body).
+
+    Position NED (m), attitude as roll/pitch/yaw of FRD in NED (rad); the
+    covariance is sent as unknown (first element NaN, as the message defines).
+    Raises ValueError for a non-finite pose or a quaternion that is not unit.
+    """
+    ned, q_ned_frd = _mocap_pose(position_enu, q_enu_flu)
+    roll, pitch, yaw = euler_from_quat_xyzw(q_ned_frd)
     covariance = [math.nan] + [0.0] * 20
     return mav.MAVLink_vision_position_estimate_message(
         int(usec), float(ned[0]), float(ned[1]), float(ned[2]), roll, pitch, yaw,
         covariance, int(reset_counter) & 0xFF)
+
+
+def odometry_estimate(usec: int, position_enu, q_enu_flu, velocity_enu, quality: int = 0,
+                      reset_counter: int = 0):
+    """
+    ODOMETRY of a motion-capture pose and velocity (ENU ``map``, FLU body), as ArduPilot wants.
+
+    ArduPilot (``GCS_MAVLINK::handle_odometry``, the non-GPS position estimation guide)
+    takes ODOMETRY only with ``frame_id`` MAV_FRAME_LOCAL_FRD and ``child_frame_id``
+    MAV_FRAME_BODY_FRD: the position is NED of the map origin (m), ``q`` the FRD body
+    in it (w, x, y, z), the velocity in the body FRD frame (ArduPilot rotates it by
+    ``q`` into NED and fuses it). Unknown is NaN: the angular rates, and the first
+    element of both covariances (ArduPilot then uses its VISO_POS_M_NSE /
+    VISO_VEL_M_NSE noise). ``quality`` (0 = unknown, 1 worst .. 100 best) is compared
+    with VISO_QUAL_MIN; ``estimator_type`` is MAV_ESTIMATOR_TYPE_MOCAP. The velocity
+    is required: ArduPilot does not check it for NaN. ValueError for bad numbers.
+    """
+    ned, q_ned_frd = _mocap_pose(position_enu, q_enu_flu)
+    vel_ned = enu_to_ned(_check_finite('mocap velocity', velocity_enu))
+    if np.linalg.norm(vel_ned) > MAX_SPEED_MPS:
+        raise ValueError(f'mocap velocity {vel_ned.tolist()} m/s is implausible (faster than '
+                         f'{MAX_SPEED_MPS:g} m/s)')
+    vel_frd = quat_xyzw_to_rotation(q_ned_frd).T @ vel_ned       # NED -> body FRD
+    quality = int(quality)
+    if not 0 <= quality <= 100:
+        raise ValueError(f'ODOMETRY quality {quality} is out of range: allowed [0, 100]')
+    w = float(q_ned_frd[3])
+    unknown = [math.nan] + [0.0] * 20
+    return mav.MAVLink_odometry_message(
+        int(usec), mav.MAV_FRAME_LOCAL_FRD, mav.MAV_FRAME_BODY_FRD,
+        float(ned[0]), float(ned[1]), float(ned[2]),
+        [w, float(q_ned_frd[0]), float(q_ned_frd[1]), float(q_ned_frd[2])],
+        float(vel_frd[0]), float(vel_frd[1]), float(vel_frd[2]),
+        math.nan, math.nan, math.nan, unknown, list(unknown),
+        int(reset_counter) & 0xFF, mav.MAV_ESTIMATOR_TYPE_MOCAP, quality)

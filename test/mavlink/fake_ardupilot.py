@@ -26,7 +26,7 @@ its own thread, with a simulated vehicle:
 * MAVLink 2 signing: with a key, only signed messages are accepted (unsigned
   RADIO_STATUS and RADIO excepted, as ArduPilot does on every port but USB) and
   everything sent is signed;
-* VISION_POSITION_ESTIMATE recorded;
+* VISION_POSITION_ESTIMATE and ODOMETRY recorded (``vision``, ``odometry``);
 * as the real SITL does (docs/sitl.md), with ``ekf_delay`` > 0: no
   LOCAL_POSITION_NED at all and arming refused (MAV_RESULT_FAILED and a
   "PreArm: Need Position Estimate" STATUSTEXT) until EKF3 has a position,
@@ -179,6 +179,7 @@ class FakeArduCopter:
         self.ignored_setpoints = 0            # targets outside GUIDED
         self.commands: list = []              # (time, COMMAND_LONG)
         self.vision: list = []
+        self.odometry: list = []
         self._landed_since = None
         self._disarm_timer_start = None
         self._clients_seen = 0
@@ -287,6 +288,8 @@ class FakeArduCopter:
                 self._position_target(msg, now)
         elif mtype == 'VISION_POSITION_ESTIMATE':
             self.vision.append((now, msg))
+        elif mtype == 'ODOMETRY':
+            self.odometry.append((now, msg))
 
     def _command(self, msg, now) -> int:
         cmd = msg.command
