@@ -1,5 +1,11 @@
 """The MCAP flight recorder: messages written from DDS and read back, message by message."""
 
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
@@ -111,3 +117,36 @@ def test_messages_written_and_read_back_field_by_field(graph, tmp_path):
     assert status.name == 'planner_node: inputs' and status.level == WARN
     assert [(kv.key, kv.value) for kv in status.values] == [('goal/odometry age (s)', '0.2')]
     assert [m.data for m in got['/not_a_package_topic']] == [42]
+
+
+def test_flight_recorder_executable_records_until_ctrl_c(graph, tmp_path):
+    root = Path(__file__).resolve().parents[2]
+    env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get('PYTHONPATH', ''))
+    out = tmp_path / 'flight.mcap'
+    proc = subprocess.Popen([sys.executable, '-m', 'dmp_otsa_ros.ros.recorder', '--out', str(out),
+                             '--ros-args', '-r', '__ns:=/uav1'], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        ns = ['--ros-args', '-r', '__ns:=/uav1']
+        src = graph.add(Source(context=graph.context, cli_args=ns))
+        assert graph.spin_until(lambda: src.state.get_subscription_count() >= 1
+                                and src.odom.get_subscription_count() >= 1, 30.0)
+        src.state.publish(String(data='IDLE'))
+        for k in range(3):
+            src.odom.publish(odometry_to_msg(5.0 + k, np.array([k, 0.0, 1.0]),
+                                             (0.0, 0.0, 0.0, 1.0), np.zeros(3)))
+            graph.spin_for(0.05)
+        graph.spin_for(0.5)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err[-2000:]
+    assert 'flight_recorder:' in err and str(out) in err
+    got = {}
+    with open(out, 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _, channel, _, msg in reader.iter_decoded_messages():
+            got.setdefault(channel.topic, []).append(msg)
+    assert [m.data for m in got['/uav1/planner/state']] == ['IDLE']
+    assert 1 <= len(got['/uav1/vehicle/odometry']) <= 3      # best effort: most of them
+    assert all(m.header.stamp.sec in (5, 6, 7) for m in got['/uav1/vehicle/odometry'])
