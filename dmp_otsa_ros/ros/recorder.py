@@ -260,6 +260,8 @@ class FlightRecorder(Node):
         """Write the summary and close the file (idempotent)."""
         if self._writer is not None:
             writer, self._writer = self._writer, None
+            # what rosbag2's MCAP plugin reads for ``ros2 bag info`` besides the statistics
+            writer.add_metadata('rosbag2', {'ROS_DISTRO': os.environ.get('ROS_DISTRO', 'jazzy')})
             writer.finish()
             self._file.close()
 

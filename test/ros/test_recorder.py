@@ -88,6 +88,11 @@ def test_messages_written_and_read_back_field_by_field(graph, tmp_path):
     assert schemas['nav_msgs/msg/Odometry'].data.decode() == \
         message_definition('nav_msgs/msg/Odometry')
     assert {c.message_encoding for c in summary.channels.values()} == {'cdr'}
+    stats = summary.statistics               # what ros2 bag info prints
+    assert stats.message_count == sum(rec.counts.values())
+    by_topic = {c.topic: stats.channel_message_counts.get(i, 0)
+                for i, c in summary.channels.items()}
+    assert by_topic['/planner/setpoint'] == 5 and by_topic['/planner/state'] == 2
 
     got = {}
     with open(path, 'rb') as f:
