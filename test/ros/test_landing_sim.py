@@ -66,9 +66,17 @@ def test_short_scenario_json_files_and_exit_status(tmp_path):
             topics=['/planner/setpoint'], log_time_order=True)]
     assert {'/clock', '/diagnostics', '/vehicle/odometry', '/goal/pose', '/goal/odometry',
             '/planner/setpoint', '/planner/state', '/planner/phase', '/planner/tau'} <= topics
-    assert len(setpoints) == len(rows) - 1
-    first = setpoints[0].points[0].transforms[0].translation
-    assert [first.x, first.y, first.z] == pytest.approx([float(v) for v in rows[1][2:5]])
+    # the same messages as the CSV's, field for field (the two subscriptions may each miss
+    # the last one or two, in flight when the run ended)
+    csv_rows = {round(float(r[1]) * 1e9): [float(v) for v in r[2:5]] for r in rows[1:]}
+    common = 0
+    for m in setpoints:
+        t = m.points[0].transforms[0].translation
+        key = m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec
+        if key in csv_rows:
+            common += 1
+            assert [t.x, t.y, t.z] == pytest.approx(csv_rows[key], abs=1e-12)
+    assert common >= len(csv_rows) - 3 and len(setpoints) <= len(csv_rows) + 3
 
 
 def test_bad_scenario_is_an_error_naming_it(tmp_path):
