@@ -23,7 +23,8 @@ starts the phase-triggered pushes. When it turns DONE, ``on_done: land`` flies t
 descent of ArduPilot's LAND mode to touchdown (as mavlink_bridge_node's ``on_done``
 asks the real autopilot to) and the planner's setpoints are ignored until the next
 LANDING. ``sim/reset`` (std_srvs/Trigger) rebuilds the
-world from the current parameters (the clock goes on).
+world from the current parameters (the clock goes on). ``/diagnostics`` at 1 Hz:
+refused setpoints and lockstep misses.
 
 Time. ``publish_clock: false``: ticks follow the node clock and the physics
 integrates the elapsed time. ``publish_clock: true``: the node owns simulated

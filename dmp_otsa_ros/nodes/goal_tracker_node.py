@@ -9,7 +9,8 @@ network latency). The filter, its rejections (non-finite, duplicate, out of
 order, stale, future, Mahalanobis outliers; a wrong frame_id is refused here)
 and its timeout are :class:`dmp_otsa_ros.core.tracking.GoalTracker`'s. After the
 timeout without an accepted pose the node stops publishing and logs why, so the
-planner sees the goal as lost; the next good pose restarts the track.
+planner sees the goal as lost; the next good pose restarts the track. ``/diagnostics``
+at 1 Hz: the track, its update rate, the rejections, the position covariance.
 
 ``goal/odometry``: header.frame_id = ``frame_id`` (``map``), child_frame_id =
 ``child_frame_id`` (``landing_pad``: the pad frame, z up, x along the tracked pad

@@ -12,7 +12,8 @@ Topics (QoS from :mod:`dmp_otsa_ros.ros.qos`)
     out: ``vehicle/odometry`` (nav_msgs/Odometry, SENSOR_QOS) on every LOCAL_POSITION_NED,
          the status topics of :mod:`dmp_otsa_ros.ros.vehicle_status` (``vehicle/mode``,
          ``vehicle/armed``, ``vehicle/landed_state``, ``vehicle/link``, ``vehicle/guided``)
-         on change and at 1 Hz, ``vehicle/event`` (String) per event.
+         on change and at 1 Hz, ``vehicle/event`` (String) per event, ``/diagnostics``
+         at 1 Hz (:mod:`dmp_otsa_ros.mavlink.diagnostics`).
 Services (std_srvs/Trigger, answered when the procedure is over: the callback is a
 coroutine that awaits an rclpy Future which the procedure resolves when it ends, so the
 executor keeps ticking the link and forwarding mocap poses meanwhile; every procedure has
