@@ -6,7 +6,7 @@ landing_sim: the whole graph on the simulated airframe, one scenario, a result.
     landing_sim [--autopilot sim|sitl] [--scenario NAME|PATH] [--mode otsa|noa]
                 [--out DIR] [--json] [--realtime | --speed K] [--timeout S] [--seed N]
                 [--namespace NS] [--executor single|events] [--on-done land|disarm|none]
-                [--quiet]
+                [--no-mcap] [--quiet]
 
 runs ``planner_node``, ``goal_tracker_node`` and ``dynamics_node`` (and a topic
 log) in one process on one executor (:mod:`dmp_otsa_ros.cli.sim_graph` says why),
@@ -23,7 +23,9 @@ and writes to ``--out`` (default ``out/landing_sim``):
 * ``result.json`` -- the result object;
 * ``run.mcap`` -- every message of every topic as it went over DDS (CDR with the
   ROS 2 message definitions: ``ros2 bag info``, Foxglove, PlotJuggler and the
-  ``mcap`` CLI open it), from :class:`dmp_otsa_ros.ros.recorder.FlightRecorder`.
+  ``mcap`` CLI open it), from :class:`dmp_otsa_ros.ros.recorder.FlightRecorder`;
+  ``--no-mcap`` skips it (recording every message costs wall time: about a third
+  more for a simulated run on a loaded 2-core machine).
 
 ``--autopilot sitl`` flies the same graph on a real ArduPilot instead of the
 simulated airframe: an ``arducopter`` SITL process (``$ARDUPILOT_SITL``, else
@@ -87,6 +89,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument('--out', default=os.path.join('out', 'landing_sim'),
                    help='directory for the plot and the logs (default out/landing_sim)')
     p.add_argument('--json', action='store_true', help='end with one JSON line of results')
+    p.add_argument('--no-mcap', action='store_true',
+                   help='do not record run.mcap (recording slows a simulated run down)')
     speed = p.add_mutually_exclusive_group()
     speed.add_argument('--realtime', action='store_true',
                        help='run on the system clock in real time (no /clock)')
@@ -173,7 +177,7 @@ def _run_sitl(args, say) -> int:
         try:
             graph = SitlGraph(sitl.url, gcs, scenario, args.mode, context=context,
                               seed=args.seed, on_done=args.on_done, say=say,
-                              record=os.path.join(args.out, 'run.mcap'))
+                              record=_mcap_path(args))
         except ValueError as exc:
             print(f'landing_sim: error: {exc}', file=sys.stderr)
             return 1
@@ -206,6 +210,11 @@ def _run_sitl(args, say) -> int:
         sitl.stop()
 
 
+def _mcap_path(args):
+    """Return the path of run.mcap in ``--out``, or None with ``--no-mcap``."""
+    return None if args.no_mcap else os.path.join(args.out, 'run.mcap')
+
+
 def main(argv=None) -> int:
     """Run one scenario through the graph; see the module docstring for the exit status."""
     args = _parser().parse_args(argv)
@@ -228,7 +237,7 @@ def main(argv=None) -> int:
             graph = SimGraph(args.scenario, args.mode, speed, context=context,
                              namespace=args.namespace, seed=args.seed, executor=args.executor,
                              progress=lambda f: say(_progress_line(f)),
-                             record=os.path.join(args.out, 'run.mcap'))
+                             record=_mcap_path(args))
         except ValueError as exc:
             print(f'landing_sim: error: {exc}', file=sys.stderr)
             return 1
@@ -247,7 +256,8 @@ def main(argv=None) -> int:
         with open(os.path.join(args.out, 'result.json'), 'w', encoding='utf-8') as f:
             json.dump(result, f, indent=2)
         print(f'wrote {os.path.join(args.out, "landing_sim.png")}, {len(paths) - 2} topic '
-              f'CSVs in {os.path.join(args.out, "topics")}, truth.csv, result.json, run.mcap '
+              f'CSVs in {os.path.join(args.out, "topics")}, truth.csv, result.json'
+              + ('' if args.no_mcap else ', run.mcap') + ' '
               f'({time.monotonic() - wall0:.1f} s)', flush=True)
         if args.json:
             print(json.dumps(result), flush=True)

@@ -83,3 +83,9 @@ def test_bad_scenario_is_an_error_naming_it(tmp_path):
     proc = _landing_sim('--scenario', 'no_such_scenario', '--out', str(tmp_path), timeout=60)
     assert proc.returncode == 1
     assert "'scenario' = 'no_such_scenario'" in proc.stderr
+
+
+def test_no_mcap_flag_skips_the_recording():
+    from dmp_otsa_ros.cli.landing_sim import _mcap_path, _parser
+    assert _mcap_path(_parser().parse_args(['--out', 'o'])) == os.path.join('o', 'run.mcap')
+    assert _mcap_path(_parser().parse_args(['--out', 'o', '--no-mcap'])) is None
