@@ -178,7 +178,7 @@ def _run_sitl(args, say) -> int:
             graph = SitlGraph(sitl.url, gcs, scenario, args.mode, context=context,
                               seed=args.seed, on_done=args.on_done, say=say,
                               record=_mcap_path(args))
-        except ValueError as exc:
+        except (ValueError, RuntimeError) as exc:   # RuntimeError: no mcap to record
             print(f'landing_sim: error: {exc}', file=sys.stderr)
             return 1
         say(f'landing_sim: scenario {graph.scenario.name} ({graph.path}), mode {args.mode}, '
@@ -238,7 +238,7 @@ def main(argv=None) -> int:
                              namespace=args.namespace, seed=args.seed, executor=args.executor,
                              progress=lambda f: say(_progress_line(f)),
                              record=_mcap_path(args))
-        except ValueError as exc:
+        except (ValueError, RuntimeError) as exc:   # RuntimeError: no mcap to record
             print(f'landing_sim: error: {exc}', file=sys.stderr)
             return 1
         sc = graph.scenario

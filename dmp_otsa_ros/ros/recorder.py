@@ -37,7 +37,6 @@ import time
 from functools import lru_cache
 from typing import Dict, List, Optional, Tuple
 
-from mcap.writer import CompressionType, Writer
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -184,6 +183,12 @@ class FlightRecorder(Node):
 
     def __init__(self, path: str, topics: Optional[Dict[str, str]] = None,
                  discover: bool = True, node_name: str = 'flight_recorder', **kwargs):
+        try:
+            from mcap.writer import CompressionType, Writer
+        except ImportError:
+            raise RuntimeError('recording needs the PyPI packages mcap and mcap-ros2-support '
+                               '(pip install mcap mcap-ros2-support; landing_sim: or '
+                               '--no-mcap)') from None
         kwargs.setdefault('start_parameter_services', False)
         super().__init__(node_name, **kwargs)
         self.path = path
@@ -293,7 +298,7 @@ def main(args=None) -> int:
     rclpy.init(args=args)
     try:
         node = FlightRecorder(opts.out, discover=not opts.no_discover)
-    except OSError as exc:
+    except (OSError, RuntimeError) as exc:
         rclpy.logging.get_logger('flight_recorder').fatal(f'refusing to start: {exc}')
         rclpy.try_shutdown()
         return 1
