@@ -9,7 +9,8 @@ network latency). The filter, its rejections (non-finite, duplicate, out of
 order, stale, future, Mahalanobis outliers; a wrong frame_id is refused here)
 and its timeout are :class:`dmp_otsa_ros.core.tracking.GoalTracker`'s. After the
 timeout without an accepted pose the node stops publishing and logs why, so the
-planner sees the goal as lost; the next good pose restarts the track.
+planner sees the goal as lost; the next good pose restarts the track. ``/diagnostics``
+at 1 Hz: the track, its update rate, the rejections, the position covariance.
 
 ``goal/odometry``: header.frame_id = ``frame_id`` (``map``), child_frame_id =
 ``child_frame_id`` (``landing_pad``: the pad frame, z up, x along the tracked pad
@@ -28,11 +29,13 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
+from dmp_otsa_ros.core.diagnostics import TrackerDiagnostics
 from dmp_otsa_ros.core.frames import yaw_to_quat_xyzw
 from dmp_otsa_ros.core.tracking import GoalTracker, TrackerParams
 from dmp_otsa_ros.nodes.goal_tracker_config import NODE_SPECS, SPECS
 from dmp_otsa_ros.ros import qos
 from dmp_otsa_ros.ros.convert import odometry_to_msg, pose_from_msg
+from dmp_otsa_ros.ros.diagnostics import attach_diagnostics
 from dmp_otsa_ros.ros.parameters import NodeParameters
 from dmp_otsa_ros.ros.spin import run_node
 
@@ -66,6 +69,8 @@ class GoalTrackerNode(Node):
         self._warned = {}         # reason -> (time of the last warning, poses since), >= 1 s
         self._publishing = False
         self._timer = self.create_timer(1.0 / self._cfg['publish_rate_hz'], self._publish)
+        diagnostics = TrackerDiagnostics(self.tracker)
+        attach_diagnostics(self, lambda now: diagnostics.statuses(now, self.refused))
         self.get_logger().info(f"ready: goal/pose in {self._cfg['frame_id']!r} -> "
                                f"goal/odometry at {self._cfg['publish_rate_hz']:g} Hz")
 
