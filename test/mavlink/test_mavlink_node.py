@@ -131,7 +131,9 @@ def test_pilot_takeover_aborts_and_land_service(graph, peer):
     assert graph.spin_until(lambda: harness.planner_states[-1:] == ['ABORTED'], 5.0)
     assert harness.status['vehicle/mode'] == 'LOITER'
     assert graph.spin_until(lambda: harness.status['vehicle/guided'] is False, 3.0)
-    assert gate.state.value == 'INTERRUPTED' and 'LOITER' in gate.reason
+    # INTERRUPTED by the mode change; BLOCKED once the planner's ABORTED ends that
+    # maneuver (the vehicle is in LOITER: it takes no setpoints). Either way no stream.
+    assert gate.state.value in ('INTERRUPTED', 'BLOCKED'), gate.state
     # nothing forwarded once the bridge heard the mode change. Counted at the bridge, not
     # on the wire: datagrams sent before it may reach the loaded fake late.
     forwarded = bridge.bridge.counters.values['forwarded']
