@@ -9,7 +9,7 @@ landing_sim: the whole graph on the simulated airframe, one scenario, a result.
                 [--quiet]
 
 runs ``planner_node``, ``goal_tracker_node`` and ``dynamics_node`` (and a topic
-log) in one process on one executor (:mod:`dmp_otsa_ros.cli.sim_graph` says why),
+log) in one process on one executor (:mod:`dmp_otsa_ros.graph.sim_graph` says why),
 on a scenario of ``config/scenarios/`` -- by default ``ivc_moving_goal``, the
 paper's moving pad with a push (Section IV-C). It starts the maneuver the way
 the scenario says, prints one progress line per simulated second, the outcome,
@@ -212,7 +212,7 @@ def main(argv=None) -> int:
     args.scenario = args.scenario or DEFAULT_SCENARIO
     import rclpy
 
-    from dmp_otsa_ros.cli.sim_graph import SimGraph
+    from dmp_otsa_ros.graph.sim_graph import SimGraph
 
     speed = None if args.realtime else args.speed
     context = rclpy.Context()

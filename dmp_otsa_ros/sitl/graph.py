@@ -37,10 +37,10 @@ from rclpy.node import Node
 from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
 
-from dmp_otsa_ros.cli.sim_graph import (TOPICS, TRUTH_COLUMNS, TopicLog, _parameters,
-                                        _planner_value, config_path, maneuver_figures,
-                                        maneuver_window, params_from_file, plot_landing)
 from dmp_otsa_ros.core.frames import quat_xyzw_to_yaw, yaw_to_quat_xyzw
+from dmp_otsa_ros.graph.sim_graph import (TOPICS, TRUTH_COLUMNS, TopicLog, _parameters,
+                                          _planner_value, config_path, maneuver_figures,
+                                          maneuver_window, params_from_file, plot_landing)
 from dmp_otsa_ros.nodes.dynamics_config import resolve_scenario
 from dmp_otsa_ros.nodes.goal_tracker_node import GoalTrackerNode
 from dmp_otsa_ros.nodes.mavlink_bridge_node import MavlinkBridgeNode

@@ -15,7 +15,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from dmp_otsa_ros.cli.sim_graph import SimGraph
+from dmp_otsa_ros.graph.sim_graph import SimGraph, params_from_file
 from dmp_otsa_ros.nodes.dynamics_node import DynamicsNode
 from dmp_otsa_ros.nodes.goal_tracker_node import GoalTrackerNode
 from dmp_otsa_ros.nodes.planner_node import PlannerNode
@@ -117,3 +117,27 @@ def test_whole_graph_under_a_namespace(context, tmp_path):
         g.close()
     assert r['outcome'] == 'done' and r['landed']
     assert r['final_error_m'] < 0.15        # a fast (tau_d = 2 s) maneuver: looser
+
+
+def test_parameter_file_values_reach_a_node_under_a_namespace(context, tmp_path):
+    # A file keyed by the bare node name, as config/*.yaml are: with --params-file rcl
+    # applies it to /planner_node only, so under /uav1 the node keeps its defaults;
+    # params_from_file (rclpy's parser) gives the values to the node wherever it runs.
+    path = tmp_path / 'planner.yaml'
+    path.write_text(yaml.safe_dump({'planner_node': {'ros__parameters': {
+        'k_c': 99.0, 'demo_start': [0.0, 0.0, 0.5], 'mode': 'noa'}}}))
+    ns = ['--ros-args', '-r', '__ns:=/uav1']
+    values = params_from_file(str(path), 'planner_node')
+    assert values == {'k_c': 99.0, 'demo_start': [0.0, 0.0, 0.5], 'mode': 'noa'}
+    plain = PlannerNode(context=context, cli_args=ns + ['--params-file', str(path)])
+    ours = PlannerNode(context=context, cli_args=ns,
+                       parameter_overrides=[Parameter(k, value=v) for k, v in values.items()])
+    try:
+        assert ours.get_namespace() == '/uav1'
+        assert plain.get_parameter('k_c').value == 150.0          # rcl: not this node's key
+        assert ours.get_parameter('k_c').value == 99.0
+        assert list(ours.get_parameter('demo_start').value) == [0.0, 0.0, 0.5]
+        assert ours.supervisor.planner_params.mode == 'noa'
+    finally:
+        plain.destroy_node()
+        ours.destroy_node()

@@ -20,7 +20,7 @@ import threading
 import numpy as np
 import pytest
 
-from dmp_otsa_ros.cli.sim_graph import config_path
+from dmp_otsa_ros.graph.sim_graph import config_path
 from dmp_otsa_ros.core.frames import quat_xyzw_to_yaw
 
 _IVB: dict = {}

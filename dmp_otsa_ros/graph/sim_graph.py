@@ -25,6 +25,7 @@ real time, in lock-step with the planner.
 
 from __future__ import annotations
 
+import array
 import csv
 import math
 import os
@@ -38,7 +39,7 @@ from nav_msgs.msg import Odometry
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
+from rclpy.parameter import Parameter, parameter_dict_from_yaml_file
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
@@ -66,18 +67,29 @@ def config_path(name: str) -> Optional[str]:
 
 def params_from_file(path: Optional[str], node_name: str) -> Dict[str, object]:
     """
-    ``{name: value}`` under ``<node_name>: ros__parameters:`` (or ``/**``) of a YAML file.
+    Return ``{name: value}`` that a ROS parameter file sets for ``node_name``.
 
-    Read here rather than passed as ``--params-file`` so that the values apply
-    under any namespace (a ``planner_node:`` key matches only ``/planner_node``).
+    rclpy parses the file (:func:`rclpy.parameter.parameter_dict_from_yaml_file`:
+    ROS's value types, the ``/**`` wildcard first, then the node's own entry). The
+    values are given to the node as parameter overrides rather than as
+    ``--params-file`` so that they apply under any namespace: rcl matches a
+    ``planner_node:`` key to ``/planner_node`` only, not to ``/uav1/planner_node``.
     """
     if path is None:
         return {}
     with open(path, encoding='utf-8') as f:
-        data = yaml.safe_load(f) or {}
+        keys = set(yaml.safe_load(f) or {})
+    targets = [k for k in (node_name, '/' + node_name, '/**/' + node_name) if k in keys]
+    if targets:
+        msgs = parameter_dict_from_yaml_file(path, use_wildcard=True, target_nodes=targets)
+    elif '/**' in keys:
+        msgs = parameter_dict_from_yaml_file(path, target_nodes=['/**'])
+    else:
+        return {}
     out: Dict[str, object] = {}
-    for key in ('/**', node_name, '/' + node_name, '/**/' + node_name):
-        out.update((data.get(key) or {}).get('ros__parameters') or {})
+    for name, msg in msgs.items():
+        value = Parameter.from_parameter_msg(msg).value
+        out[name] = list(value) if isinstance(value, (array.array, tuple)) else value
     return out
 
 
