@@ -7,8 +7,10 @@ Equations are those of the paper (numbers in brackets):
 * forcing term ``f(s) = sum(w_i psi_i(s)) / sum(psi_i(s)) * s`` (4) with
   ``psi_i(s) = exp(-h_i (s - c_i)^2)`` (5);
 * transformation systems, written as the right-hand side ``tau z'``:
-  classical (1), disturbance-coupled (9, with ``C_t`` of 7), moving-goal (12) and
-  DMP-OTSA (17), which share the moving-goal form; ``tau y' = z`` (2, 10, 14, 19).
+  classical (1), moving-goal (12) and DMP-OTSA (17), which share the moving-goal
+  form; ``tau y' = z`` (2, 14, 19). The disturbance-coupled system of [16] (eq. 6-11)
+  is the paper's background, not a planner mode: it adapts a stationary-goal DMP
+  (eq. 1), and the planner offers OTSA and its baseline NOA on the moving-goal form.
 
 The basis is evaluated in a way that never underflows: the normalised weights
 ``psi_i / sum(psi)`` are computed relative to the nearest kernel, so the phase may
@@ -27,14 +29,13 @@ __all__ = [
     'GaussianBasis',
     'ForcingTerm',
     'classical_tau_zdot',
-    'coupled_tau_zdot',
     'moving_goal_tau_zdot',
     'forcing_target',
     'fit_forcing',
 ]
 
 #: Transformation systems the fit and the rollout know.
-SYSTEMS = ('classical', 'coupled', 'moving_goal', 'otsa')
+SYSTEMS = ('classical', 'moving_goal', 'otsa')
 
 # Kernels further than this many centre spacings from the phase weigh less than
 # exp(-WINDOW^2) of the nearest one and are skipped (exp(-25) ~ 1e-11).
@@ -48,11 +49,6 @@ def classical_tau_zdot(y, z, g, y0, f, alpha_y, beta_y):
     Works on floats (one axis) and on arrays alike.
     """
     return alpha_y * (beta_y * (g - y) - z) + (g - y0) * f
-
-
-def coupled_tau_zdot(y, z, g, y0, f, alpha_y, beta_y, coupling):
-    """Right-hand side of eq. 9: eq. 1 plus the spatial coupling ``C_t = k_t e_t`` (7)."""
-    return classical_tau_zdot(y, z, g, y0, f, alpha_y, beta_y) + coupling
 
 
 def moving_goal_tau_zdot(y, z, g, g_dot, y0, f, s, tau, alpha_y, beta_y):
@@ -191,7 +187,7 @@ def forcing_target(y, dy, ddy, tau, system='otsa', alpha_y=25.0, beta_y=6.25,
     spring = alpha_y * (beta_y * (g - y) - tau * dy)
     if system in ('moving_goal', 'otsa'):
         spring = (1.0 - s)[:, None] * spring
-    elif system not in ('classical', 'coupled'):
+    elif system != 'classical':
         raise ValueError(f'system = {system!r} is invalid: allowed one of {SYSTEMS}')
     amplitude = g - y0
     safe = np.where(np.abs(amplitude) > 1e-12, amplitude, 1.0)

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from dmp_otsa_ros.core.dmp import (GaussianBasis, classical_tau_zdot, coupled_tau_zdot,
-                                   fit_forcing, forcing_target, moving_goal_tau_zdot)
+from dmp_otsa_ros.core.dmp import (GaussianBasis, classical_tau_zdot, fit_forcing,
+                                   forcing_target, moving_goal_tau_zdot)
 from dmp_otsa_ros.core.trajectory import LandingTrajectory
 
 ALPHA_X = 4.6052
@@ -110,36 +110,3 @@ def test_unknown_system_is_refused():
     y, dt = demo()
     with pytest.raises(ValueError, match="system = 'x' is invalid"):
         fit_forcing(y, dt, system='x')
-
-
-def _coupled_rollout(forcing, y0, g, tau, dt, n, measured, k_t=0.0, k_c=0.0, alpha_e=0.98):
-    """Roll out the disturbance-coupled DMP of eq. 6-11 (low-pass error as in eq. 23, per axis)."""
-    y, z, s, e = np.array(y0, float), np.zeros(3), 1.0, np.zeros(3)
-    ys, ss = [], []
-    for k in range(n):
-        e = (1 - alpha_e) * (measured(k * dt, y) - y) + alpha_e * e         # eq. 6
-        tau_a = tau + k_c * float(e @ e)                                    # eq. 8
-        tzd = coupled_tau_zdot(y, z, g, y0, forcing(s)[0], 25.0, 6.25, k_t * e)  # eq. 7, 9
-        z = z + tzd / tau_a * dt                                            # eq. 9
-        y = y + z / tau_a * dt                                              # eq. 10
-        s *= math.exp(-ALPHA_X * dt / tau_a)                                # eq. 11
-        ys.append(y.copy())
-        ss.append(s)
-    return np.array(ys), np.array(ss)
-
-
-def test_disturbance_coupled_system_follows_the_measured_state_and_slows():
-    y, dt = demo()
-    f = fit_forcing(y, dt, system='classical')
-    n = len(y) - 1
-    free, s_free = _coupled_rollout(f, y[0], y[-1], 4.83, dt, n, lambda t, ref: ref)
-    assert rmse(free, y[1:]) <= 2e-3                 # no error: the classical DMP
-    held = np.array([0.0, 0.0, 0.0])                 # the "system" stuck at the start for 1 s
-
-    def stuck(t, ref):
-        return held if t < 1.0 else ref
-    coupled, s_c = _coupled_rollout(f, y[0], y[-1], 4.83, dt, n, stuck, k_t=200.0, k_c=50.0)
-    k = int(1.0 / dt)
-    # C_t pulls the plan towards the stuck system (0.42 m against 0.50 m after 1 s)
-    assert np.linalg.norm(coupled[k] - held) < np.linalg.norm(free[k] - held) - 0.05
-    assert s_c[k] > s_free[k]                        # tau_a slows the phase (eq. 8, 11)
