@@ -457,12 +457,16 @@ def test_changes_while_landing_are_deferred_and_trigger_rearms_after_done():
     assert 'deferred' in message and sim.sup.planner_params.k_c == 150.0
     assert sim.until(State.DONE)
     assert sim.sup.planner_params.k_c == 42.0
-    message = sim.sup.configure(sim.sup.planner_params, SupervisorParams(trigger='radius'),
-                                {'trigger'})
+    radius = SupervisorParams(trigger='radius')
+    message = sim.sup.configure(sim.sup.planner_params, radius, {'hold'})
+    assert 'applied' in message and sim.sup.state is State.DONE   # not a trigger change
+    message = sim.sup.configure(sim.sup.planner_params, radius, {'trigger'})
     assert 'applied' in message and sim.sup.state is State.IDLE
     sim.step(2)                                  # re-armed: the pad is within the radius
-    assert sim.events[-2:] == ['IDLE -> WAITING: vehicle odometry and goal estimate are fresh',
-                               sim.events[-1]] and 'WAITING -> LANDING' in sim.events[-1]
+    assert sim.sup.state is State.LANDING
+    waiting, landing = sim.events[-2:]
+    assert waiting == 'IDLE -> WAITING: vehicle odometry and goal estimate are fresh'
+    assert landing.startswith('WAITING -> LANDING: maneuver started from ')
 
 
 @pytest.mark.parametrize('name, value', [('trigger', 'maybe'), ('trigger_radius', 0.0),
