@@ -118,6 +118,7 @@ def _progress_line(f: dict) -> str:
 def _outcome_text(r: dict) -> str:
     cm = (lambda v: '-' if v is None else f'{100 * v:.1f} cm')
     head = {'done': 'DONE (the phase reached s_end)', 'aborted': 'ABORTED',
+            'ceiling': 'ABORTED (the planner\'s tau or duration ceiling)',
             'timeout': 'TIMEOUT'}.get(r['outcome'], r['outcome'])
     lines = [f"outcome: {head}: {r['reason']}",
              f"landed on the pad: {'yes' if r['landed'] else 'no'}"

@@ -23,7 +23,7 @@ import time
 
 import numpy as np
 
-from ..sim.runner import planner_for, run_scenario
+from ..sim.runner import run_scenario
 from ..sim.scenario import ScenarioError, load_scenario, scenario_dir
 
 __all__ = ['main', 'EXPERIMENTS']
@@ -108,7 +108,7 @@ def _stats(results, metric: str) -> dict:
     done = [r for r in results if r.outcome == 'done']
     outcomes = {}
     for r in results:
-        outcomes[r.outcome] = outcomes.get(r.outcome, 0) + 1
+        outcomes[r.outcome.value] = outcomes.get(r.outcome.value, 0) + 1
     key = 'touchdown_error_m' if metric == 'touchdown' else 'final_error_m'
     values = [getattr(r, key) * 100.0 for r in done if math.isfinite(getattr(r, key))]
     td = [r.touchdown_error_m * 100.0 for r in results if math.isfinite(r.touchdown_error_m)]
@@ -180,9 +180,6 @@ def main(argv=None) -> int:
         print(f'reproduce_paper: {exc}', file=sys.stderr)
         return 2
     total = sum(len(sc.run_seeds()) * len(MODES) for _, _, sc in plan)
-    for _, _, sc in plan:             # fit each DMP once, before the clock runs
-        for mode in MODES:
-            planner_for(sc.planner_params(mode))
     progress = _Progress(total)
     print(f'reproduce_paper: {total} landings from {directory}'
           + (' (quick set)' if args.quick else ''), file=sys.stderr)

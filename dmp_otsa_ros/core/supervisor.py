@@ -354,13 +354,14 @@ class Supervisor:
         """(position, velocity, yaw) if usable; else None (bad input noted, or dropped)."""
         p = np.asarray(position, dtype=float)
         v = np.asarray(velocity, dtype=float)
-        finite = p.shape == (3,) and v.shape == (3,) and bool(
-            np.all(np.isfinite(p)) and np.all(np.isfinite(v))) and math.isfinite(yaw)
+        pl, vl = p.tolist(), v.tolist()     # plain floats: 3-vector checks without numpy calls
+        finite = p.shape == (3,) and v.shape == (3,) and all(map(math.isfinite, pl + vl)) \
+            and math.isfinite(yaw)
         if not finite:
             self.on_bad_input(now, f'{topic} is not finite or not 3-D '
                               f'({p.tolist()}, {v.tolist()}, {yaw!r})')
             return None
-        if float(np.max(np.abs(p))) > MAX_ABS_POSITION or float(np.linalg.norm(v)) > MAX_SPEED:
+        if max(map(abs, pl)) > MAX_ABS_POSITION or math.hypot(*vl) > MAX_SPEED:
             self.on_bad_input(now, f'{topic} is implausible: position {p.tolist()} m, velocity '
                               f'{v.tolist()} m/s (allowed |x|, |y|, |z| <= {MAX_ABS_POSITION:g}'
                               f' m, speed <= {MAX_SPEED:g} m/s)')

@@ -53,10 +53,13 @@ from dmp_otsa_ros.nodes.planner_node import PlannerNode
 from dmp_otsa_ros.ros import qos
 from dmp_otsa_ros.ros.convert import (odometry_from_msg, pose_from_msg, setpoint_from_msg,
                                       time_to_sec)
+from dmp_otsa_ros.sim.loop import (CONTACT_TOLERANCE, TRUTH_COLUMNS, RunOutcome, RunRules,
+                                   landing_figures, maneuver_figures, maneuver_window,
+                                   plot_landing, truth_row)
 from dmp_otsa_ros.sim.scenario import load_scenario, scenario_dir
 
-__all__ = ['config_path', 'params_from_file', 'TopicLog', 'SimGraph', 'maneuver_window',
-           'maneuver_figures', 'plot_landing']
+__all__ = ['config_path', 'params_from_file', 'TopicLog', 'SimGraph', 'CONTACT_TOLERANCE',
+           'TRUTH_COLUMNS']
 
 
 def config_path(name: str) -> Optional[str]:
@@ -187,18 +190,6 @@ class TopicLog(Node):
         return paths
 
 
-#: With dynamics_node's ``on_done: none``, a vehicle at most this high above the
-#: pad's top, over the pad and not moving vertically (< 0.1 m/s) after DONE rests on
-#: its landing gear: landed. (The planner's DONE hold follows the pad at its own
-#: height, which the simulated contact, reached only at z <= the top, approaches but
-#: never quite touches.) With ``on_done: land`` (the default) the LAND descent ends
-#: in a real touchdown instead.
-CONTACT_TOLERANCE = 0.01   # m
-
-TRUTH_COLUMNS = ['stamp', 'sim_time', 'x', 'y', 'z', 'vx', 'vy', 'vz', 'pad_x', 'pad_y',
-                 'pad_z', 'pad_vx', 'pad_vy', 'pad_vz', 'fx', 'fy', 'fz', 'landed']
-
-
 class SimGraph:
     """
     planner + goal tracker + airframe + log in one context and executor.
@@ -240,9 +231,7 @@ class SimGraph:
         planner = {**params_from_file(config_path('planner.yaml'), 'planner_node'), **common,
                    **{k: _planner_value(k, v) for k, v in self.scenario.planner.items()},
                    'mode': mode}
-        trig = self.scenario.trigger
-        if trig.type == 'pad_within':       # the planner's own trigger (Section V-E)
-            planner.update(trigger='radius', trigger_radius=max(trig.distance, 0.01))
+        planner.update(RunRules.supervisor_values(self.scenario))   # pad_within: radius
         planner.update(planner_overrides or {})
         tracker = {**params_from_file(config_path('tracker.yaml'), 'goal_tracker_node'),
                    **common}
@@ -275,12 +264,11 @@ class SimGraph:
         self.dynamics.on_tick = self._on_tick
         self.log.on_state = self._on_state
         self.events: list = []          # (stamp, state)
-        self.outcome: Optional[str] = None
+        self.rules = RunRules(self.scenario)
+        self.outcome: Optional[RunOutcome] = None
         self.reason = ''
-        self._t0 = self._start_call = self._end_world = None
+        self._t0 = None
         self._next_progress = 0.0
-        self._start_requested = 0.0
-        self._contact = None            # (world time, position) of the touchdown or rest
 
     # -- running --------------------------------------------------------------------------
 
@@ -295,8 +283,8 @@ class SimGraph:
         deadline = self.wall0 + timeout
         while self.outcome is None:
             if time.monotonic() > deadline:
-                self.outcome, self.reason = 'timeout', f'not finished within {timeout:g} s ' \
-                    '(wall clock)'
+                self.outcome, self.reason = RunOutcome.TIMEOUT, f'not finished within ' \
+                    f'{timeout:g} s (wall clock)'
                 break
             self.executor.spin_once(timeout_sec=0.1)
         self.wall = time.monotonic() - self.wall0
@@ -306,47 +294,18 @@ class SimGraph:
         self.events.append((t_rx, state))
 
     def _on_tick(self, node, stamp: float) -> None:
-        """After every airframe tick: ground truth, start trigger, end conditions, progress."""
+        """After every airframe tick: ground truth, the run's rules (sim.loop), progress."""
         w = self.world
-        p, v = w.quad._p, w.quad._v
-        pad, pad_v = w.pad_position(), w.pad_velocity()
-        self.truth.append([stamp, w.time, *p, *v, *pad, *pad_v, *w.external_force,
-                           1.0 if w.quad.landed_on == 'pad' else 0.0])
+        self.truth.append(truth_row(stamp, w))
         if self._t0 is None:
             self._t0 = stamp
         state = self.log.state
-        sc = self.scenario
-        if self._start_call is None and state in ('LANDING', 'DONE', 'ABORTED'):
-            self._start_call = w.time
-        if self._start_call is None:
-            if w.time > sc.trigger.timeout:
-                self._finish('aborted', f'trigger {sc.trigger.type!r} did not fire within '
-                             f'{sc.trigger.timeout:g} s')
-            elif sc.trigger.type != 'pad_within' and state == 'WAITING' and \
-                    sc.trigger.fired(w.time, pad, p, w.pad_velocity()) and \
-                    w.time >= self._start_requested:
-                self._start_requested = w.time + 0.5    # retry a refused start after 0.5 s
-                node.paused = True      # simulated time waits for the answer: repeatable runs
-                future = self.log.start_client.call_async(Trigger.Request())
-                future.add_done_callback(self._started)
-        elif self._end_world is None:
-            if state in ('DONE', 'ABORTED'):
-                self._end_world = w.time
-            elif w.time - self._start_call > sc.max_time:
-                self._finish('aborted', f'the maneuver outlasted limits.max_time = '
-                             f'{sc.max_time:g} s')
-        elif state == 'ABORTED' and w.time - self._end_world >= 1.0:
-            self._finish('aborted', self.planner.supervisor.reason)
-        elif state == 'DONE':
-            # With dynamics_node's on_done: land the descent ends in a real touchdown;
-            # with on_done: none the vehicle rests in the planner's hold at the pad.
-            resting = not w.landing and self._resting_on_pad()
-            if self._contact is None and (w.landed or resting):
-                q = w.quad
-                self._contact = ((q.touchdown_time, q.touchdown_position) if w.landed else
-                                 (w.time, w.position))
-            if self._contact is not None or w.time - self._end_world >= sc.hold_after_done:
-                self._finish('done', self.planner.supervisor.reason)
+        if self.rules.update(w, state, self.planner.supervisor):
+            node.paused = True      # simulated time waits for the answer: repeatable runs
+            future = self.log.start_client.call_async(Trigger.Request())
+            future.add_done_callback(self._started)
+        if self.rules.outcome is not None and self.outcome is None:
+            self.outcome, self.reason = self.rules.outcome, self.rules.reason
         if self.progress is not None and stamp - self._t0 >= self._next_progress - 1e-9:
             self._next_progress += 1.0
             self.progress(self._figures(stamp, state))
@@ -356,17 +315,6 @@ class SimGraph:
         response = future.result()
         if response is not None and not response.success:
             self.events.append((None, f'planner/start refused: {response.message}'))
-
-    def _resting_on_pad(self) -> bool:
-        w = self.world
-        x, y, z = w.quad._p
-        height = z - w.pad.height
-        return (w.pad.contains(x, y, w.time) and -1e-9 <= height <= CONTACT_TOLERANCE
-                and abs(w.quad._v[2] - w.pad_velocity()[2]) < 0.1)
-
-    def _finish(self, outcome: str, reason: str) -> None:
-        if self.outcome is None:
-            self.outcome, self.reason = outcome, reason
 
     def _figures(self, stamp: float, state: Optional[str]) -> dict:
         w = self.world
@@ -397,24 +345,12 @@ class SimGraph:
     def result(self) -> dict:
         """Return the outcome in figures (docs/interface.md's keys and more); nan -> None."""
         truth = np.array(self.truth) if self.truth else np.zeros((0, len(TRUTH_COLUMNS)))
-        t_start, t_end = self._maneuver_window()
-        q = self.world.quad
-        on_pad = q.landed_on == 'pad' or (q.landed_on is None and self._contact is not None)
         res = {'scenario': self.scenario.name, 'mode': self.mode,
-               'outcome': self.outcome or 'unfinished', 'reason': self.reason,
-               'landed': on_pad, 'landed_on': 'pad' if on_pad else q.landed_on,
-               'contact': None if self._contact is None else
-               ('touchdown' if q.landed_on else f'resting <= {CONTACT_TOLERANCE:g} m above'),
-               'final_error_m': None, 'final_error_xy_m': None, 'touchdown_error_m': None,
-               'touchdown_error_xy_m': None, 'duration_s': None, 'max_tracking_error_m': None,
-               'max_tau_s': None, 'wait_s': None}
-        res.update(maneuver_figures(truth, self.log.rows, (t_start, t_end)))
-        contact = self._contact or ((q.touchdown_time, q.touchdown_position) if q.landed_on
-                                    else None)
-        if contact is not None:
-            d = np.asarray(contact[1]) - self.world.pad.position(contact[0])
-            res['touchdown_error_m'] = float(np.linalg.norm(d))
-            res['touchdown_error_xy_m'] = float(math.hypot(d[0], d[1]))
+               'outcome': (self.outcome or RunOutcome.UNFINISHED).value, 'reason': self.reason}
+        down = landing_figures(self.world, self.rules.contact)
+        down.pop('touchdown_time')
+        res.update(down)
+        res.update(maneuver_figures(truth, self.log.rows, self._maneuver_window()))
         sim = float(truth[-1, 0] - truth[0, 0]) if len(truth) else 0.0
         wall = getattr(self, 'wall', None)
         res.update(sim_time_s=sim, wall_time_s=wall,
@@ -453,135 +389,3 @@ class SimGraph:
                     is not None else '-'))
         return plot_landing(path, truth, self.log.rows, self._maneuver_window(), pushes,
                             self.world.pad.corners(self.world.time), title)
-
-
-def maneuver_window(events, setpoint_rows):
-    """
-    (start, end) stamps of the maneuver from ``(t_rx, state)`` events and setpoint rows.
-
-    The planner publishes the new state before that tick's setpoint: the first
-    setpoint received after DONE / ABORTED carries the exact end time.
-    """
-    landing = [t for t, s in events if s == 'LANDING' and t is not None]
-    ended = [t for t, s in events if s in ('DONE', 'ABORTED') and t is not None]
-    if not landing:
-        return None, None
-    t_start = landing[0]
-    t_end = None
-    if ended:
-        for row in setpoint_rows:
-            if row[0] >= ended[0] - 1e-9:
-                t_end = row[1]
-                break
-        t_end = ended[0] if t_end is None else t_end
-    return t_start, t_end
-
-
-def maneuver_figures(truth: np.ndarray, rows: dict, window) -> dict:
-    """
-    Compute the maneuver's figures from ``truth`` (TRUTH_COLUMNS rows) and TopicLog ``rows``.
-
-    ``final_error_m`` / ``final_error_xy_m``: vehicle - pad at the end of ``window``
-    (the last row when it has not ended); ``duration_s``, ``wait_s`` (from the first
-    row to the start), ``max_tracking_error_m`` (vehicle - setpoint, at each setpoint's
-    stamp), ``max_tau_s``. All None before a start.
-    """
-    out = dict.fromkeys(('final_error_m', 'final_error_xy_m', 'duration_s', 'wait_s',
-                         'max_tracking_error_m', 'max_tau_s'))
-    t_start, t_end = window
-    if t_start is None or not len(truth):
-        return out
-    t_end_eff = t_end if t_end is not None else truth[-1, 0]
-    at = _interp(truth, t_end_eff)
-    d = at[2:5] - at[8:11]
-    out['final_error_m'] = float(np.linalg.norm(d))
-    out['final_error_xy_m'] = float(math.hypot(d[0], d[1]))
-    out['duration_s'] = float(t_end_eff - t_start)
-    out['wait_s'] = float(t_start - truth[0, 0])
-    sp = np.array([r[1:5] for r in rows['planner/setpoint']
-                   if t_start <= r[1] <= t_end_eff + 1e-9]).reshape(-1, 4)
-    if len(sp):
-        veh = np.column_stack([np.interp(sp[:, 0], truth[:, 0], truth[:, i]) for i in (2, 3, 4)])
-        out['max_tracking_error_m'] = float(np.max(np.linalg.norm(veh - sp[:, 1:], axis=1)))
-    taus = [r[1] for r in rows['planner/tau']]
-    out['max_tau_s'] = float(max(taus)) if taus else None
-    return out
-
-
-def plot_landing(path: str, truth: np.ndarray, rows: dict, window, pushes, pad_corners,
-                 title: str) -> str:
-    """
-    Write the landing figure: 3-D path, positions, phase and tau over time.
-
-    ``truth``: rows of :data:`TRUTH_COLUMNS`; ``rows``: a :class:`TopicLog`'s rows;
-    ``window``: (start, end) stamps of the maneuver; ``pushes``: [(start, end)] stamps;
-    ``pad_corners``: (4, 3) m, the pad's outline at the end.
-    """
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-    from matplotlib.ticker import MaxNLocator
-
-    sp = np.array([r[1:] for r in rows['planner/setpoint']]).reshape(-1, 11)
-    t0 = truth[0, 0]
-    t_start, t_end = window
-    fig = plt.figure(figsize=(13, 8.5))
-    ax = fig.add_subplot(1, 2, 1, projection='3d')
-    ax.plot(*truth[:, 2:5].T, color='tab:red', label='vehicle')
-    if len(sp):
-        ax.plot(*sp[:, 1:4].T, '--', color='black', lw=1, label='setpoint')
-    during = truth[truth[:, 0] >= (t_start if t_start is not None else t0) - 1.0]
-    ax.plot(*during[:, 8:11].T, color='tab:green', lw=2,
-            label='pad centre (from 1 s before the start)')
-    for k, (a, b) in enumerate(pushes):
-        seg = truth[(truth[:, 0] >= a) & (truth[:, 0] <= b)]
-        if len(seg):
-            ax.plot(*seg[:, 2:5].T, color='gold', lw=4, alpha=0.8,
-                    label='under the push' if k == 0 else None)
-    corners = np.asarray(pad_corners)
-    ax.plot(*np.vstack([corners, corners[:1]]).T, color='tab:green', lw=1)
-    ax.scatter(*truth[0, 2:5], color='tab:red', marker='o')
-    ax.text(*truth[0, 2:5], '  start', fontsize=8)
-    ax.scatter(*truth[-1, 2:5], color='tab:red', marker='x')
-    span = np.ptp(np.vstack([truth[:, 2:5], during[:, 8:11]]), axis=0)
-    ax.set_box_aspect(np.maximum(span, 0.5 * span.max()))   # near true scale, readable
-    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
-        axis.set_major_locator(MaxNLocator(5))
-    ax.set_xlabel('x east (m)')
-    ax.set_ylabel('y north (m)')
-    ax.set_zlabel('z up (m)')
-    ax.legend(loc='upper left', fontsize=8)
-    ax.set_title(title)
-    axes = [fig.add_subplot(3, 2, 2)]
-    axes += [fig.add_subplot(3, 2, k, sharex=axes[0]) for k in (4, 6)]
-    for i, c in enumerate('xyz'):
-        color = ('tab:blue', 'tab:orange', 'tab:purple')[i]
-        axes[0].plot(truth[:, 0] - t0, truth[:, 2 + i], color=color, label=f'vehicle {c}')
-        if len(sp):
-            axes[0].plot(sp[:, 0] - t0, sp[:, 1 + i], '--', color=color, lw=1)
-        axes[0].plot(truth[:, 0] - t0, truth[:, 8 + i], ':', color=color, lw=1)
-    axes[0].set_ylabel('position (m)\nsolid vehicle,\n-- setpoint, : pad')
-    axes[0].legend(loc='upper right', fontsize=7, ncol=3)
-    for name, axis, label in (('planner/phase', axes[1], 'phase s'),
-                              ('planner/tau', axes[2], 'tau (s)')):
-        data = np.array([r[:2] for r in rows[name]]).reshape(-1, 2)
-        axis.plot(data[:, 0] - t0, data[:, 1], color='tab:red')
-        axis.set_ylabel(label)
-    axes[2].set_xlabel('time since the simulation start (s); grey: pushes, dashed: '
-                       'maneuver start and end')
-    for axis in axes:
-        for a, b in pushes:
-            axis.axvspan(a - t0, b - t0, color='0.85', zorder=0)
-        for t in (t_start, t_end):
-            if t is not None:
-                axis.axvline(t - t0, color='0.5', lw=0.8, ls='--')
-        axis.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
-
-
-def _interp(table: np.ndarray, t: float) -> np.ndarray:
-    """Interpolate the row of ``table`` (stamp in column 0) at stamp ``t``."""
-    return np.array([np.interp(t, table[:, 0], table[:, i]) for i in range(table.shape[1])])

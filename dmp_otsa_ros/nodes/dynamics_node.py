@@ -33,11 +33,19 @@ exactly one tick (1 / rate_hz) per callback, so nodes with ``use_sim_time`` see 
 ``lockstep_timeout`` wall seconds) for the setpoint the planner owes for the
 current time before advancing, so a planner on sim time gets every tick even
 when the machine cannot keep up with ``real_time_factor``.
+
+Why the airframe also paces ``/clock`` (one node, two jobs, on purpose): in lock-step
+the clock may only advance once the planner's setpoint for the current tick is in,
+and the physics of that tick must run exactly as the clock advances. Both are one
+step of one state (:meth:`~dmp_otsa_ros.sim.world.SimWorld.tick`); a separate clock
+node would need a second handshake per tick (the clock waiting for the setpoint
+and for the airframe's step) and could let the two drift apart. Simulators do the
+same (Gazebo publishes ``/clock`` too). The clock job is off unless
+``publish_clock`` is true; then nothing else may publish ``/clock``.
 """
 
 from __future__ import annotations
 
-import math
 import sys
 import time
 
@@ -240,11 +248,7 @@ class DynamicsNode(Node):
 
     def _step(self, dt: float, stamp, now_s: float) -> None:
         w, c = self.world, self.cfg
-        if w.landing and not w.landed:
-            w.land_tick(dt)
-        n = max(1, math.ceil(dt * c['physics_hz'] - 1e-9))
-        for _ in range(n):
-            w.step(dt / n)
+        w.tick(dt, c['physics_hz'])
         if not w.finite():
             raise RuntimeError(f'the simulated state became non-finite at t = {w.time:.3f} s')
         if self._sp_rx is not None and not self._hold and w.time - self._sp_rx > \

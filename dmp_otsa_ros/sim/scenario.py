@@ -166,6 +166,9 @@ class Trigger:
 
         ``pad_reaches`` holds when the pad is within ``tolerance`` of ``position``
         and no longer approaching it (it is there, or has just passed it).
+        ``pad_within`` never holds here: it is the planner's own horizontal trigger
+        (the supervisor's ``trigger: radius`` with ``trigger_radius = distance``, see
+        :meth:`dmp_otsa_ros.sim.loop.RunRules.supervisor_values`), judged in one place.
         """
         if self.type == 'immediate':
             return True
@@ -178,9 +181,7 @@ class Trigger:
             if pad_velocity is None:
                 return True
             return sum((p[i] - pad_position[i]) * pad_velocity[i] for i in range(3)) <= 0.0
-        d = math.hypot(pad_position[0] - vehicle_position[0],
-                       pad_position[1] - vehicle_position[1])
-        return d <= self.distance
+        return False
 
 
 @dataclass(frozen=True)

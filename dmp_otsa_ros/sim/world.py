@@ -8,7 +8,8 @@ The simulated world stepped from outside: airframe, controller, pad, disturbance
     world.set_setpoint(position, velocity, acceleration, yaw)   # when one arrives
     world.start_maneuver()          # disturbance clock starts (planner/start)
     world.set_phase(s)              # planner phase, starts phase-triggered pushes
-    world.step(0.002)               # one physics step (s)
+    world.tick(0.01)                # one controller tick (s): physics at 500 Hz
+    world.step(0.002)               # or one physics step (s)
     world.position, world.velocity, world.attitude_xyzw(), world.pad_position()
 
 Before :meth:`set_setpoint` is called the controller holds the start position.
@@ -139,6 +140,19 @@ class SimWorld:
         ctl = self.controller
         lx, ly, thr = ctl.update(dt, q._p, q._v, q._a[2], q.cos_tilt)
         q.step(dt, (lx, ly), thr, force, ctl.target_yaw)
+
+    def tick(self, dt: float, physics_hz: float = 500.0) -> None:
+        """
+        Advance one controller tick of ``dt`` s, as the runner and dynamics_node do.
+
+        In the LAND descent its setpoint moves on first (:meth:`land_tick`); then the
+        physics steps ``ceil(dt * physics_hz)`` equal sub-steps.
+        """
+        if self.landing and not self.landed:
+            self.land_tick(dt)
+        n = max(1, math.ceil(dt * physics_hz - 1e-9))
+        for _ in range(n):
+            self.step(dt / n)
 
     def advance(self, duration: float, dt: float) -> None:
         """Step ``round(duration / dt)`` times with step ``dt`` (s)."""

@@ -38,15 +38,16 @@ from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
 
 from dmp_otsa_ros.core.frames import quat_xyzw_to_yaw, yaw_to_quat_xyzw
-from dmp_otsa_ros.graph.sim_graph import (TOPICS, TRUTH_COLUMNS, TopicLog, _parameters,
-                                          _planner_value, config_path, maneuver_figures,
-                                          maneuver_window, params_from_file, plot_landing)
+from dmp_otsa_ros.graph.sim_graph import (TOPICS, TopicLog, _parameters, _planner_value,
+                                          config_path, params_from_file)
 from dmp_otsa_ros.nodes.dynamics_config import resolve_scenario
 from dmp_otsa_ros.nodes.goal_tracker_node import GoalTrackerNode
 from dmp_otsa_ros.nodes.mavlink_bridge_node import MavlinkBridgeNode
 from dmp_otsa_ros.nodes.planner_node import PlannerNode
 from dmp_otsa_ros.ros import qos
 from dmp_otsa_ros.ros.convert import pose_to_msg
+from dmp_otsa_ros.sim.loop import (TRUTH_COLUMNS, RunOutcome, ended_outcome, maneuver_figures,
+                                   maneuver_window, plot_landing)
 from dmp_otsa_ros.sim.scenario import Scenario, load_scenario
 from dmp_otsa_ros.sitl.gcs import PAPER_MASS, GroundStation
 
@@ -217,7 +218,7 @@ class SitlGraph:
         self._gcs_jobs = _GcsWorker(self.gcs, self._note)
         self.disturbances = sc.make_disturbances(seed)
         self._sent: list = []                # the impulses pushed so far, in order
-        self.outcome: Optional[str] = None
+        self.outcome: Optional[RunOutcome] = None
         self.reason = ''
         self.t_start = self.t_done = self.touchdown = None
         self.wall0 = time.monotonic()
@@ -427,7 +428,7 @@ class SitlGraph:
                             sc.trigger.time + 5.0, wind_clock)
         ok, message = self.start_maneuver()
         if not ok:
-            self.outcome, self.reason = 'aborted', f'planner/start refused: {message}'
+            self.outcome, self.reason = RunOutcome.ABORTED, f'planner/start refused: {message}'
             self.land_and_wait()
             return self.result()
         self.t_start = self.now()
@@ -446,17 +447,14 @@ class SitlGraph:
                                 sc.max_time, during)
         self.t_done = self.now()
         if not ended:
-            self.outcome, self.reason = 'aborted', f'the maneuver outlasted limits.max_time ' \
-                f'= {sc.max_time:g} s'
+            self.outcome, self.reason = RunOutcome.ABORTED, 'the maneuver outlasted ' \
+                f'limits.max_time = {sc.max_time:g} s'
             self.call('planner/abort', 5.0)
-        elif self.planner_state == 'ABORTED':
-            self.outcome, self.reason = 'aborted', self.planner.supervisor.reason \
-                if self.planner is not None else 'ABORTED'
         else:
-            self.outcome = 'done'
-            self.reason = self.planner.supervisor.reason if self.planner is not None else 'DONE'
+            self.outcome, self.reason = ended_outcome(
+                self.planner_state, self.planner.supervisor if self.planner is not None else None)
         self.say(f'planner {self.planner_state}: {self.reason}')
-        if self.outcome == 'done' and self.bridge.bridge.config.on_done != 'none':
+        if self.outcome is RunOutcome.DONE and self.bridge.bridge.config.on_done != 'none':
             on_ground = self.wait_on_ground()
         else:
             on_ground = self.land_and_wait()
@@ -504,7 +502,7 @@ class SitlGraph:
         t_start, t_end = maneuver_window(self.events, self.log.rows['planner/setpoint'])
         res: Dict[str, object] = {
             'scenario': self.scenario.name, 'mode': self.mode, 'autopilot': 'sitl',
-            'outcome': self.outcome or 'unfinished', 'reason': self.reason,
+            'outcome': (self.outcome or RunOutcome.UNFINISHED).value, 'reason': self.reason,
             'landed': False, 'landed_on': None, 'disarmed': self.state('vehicle/armed') is False,
             'final_error_m': None, 'final_error_xy_m': None, 'touchdown_error_m': None,
             'touchdown_error_xy_m': None, 'duration_s': None, 'max_tracking_error_m': None,

@@ -21,6 +21,7 @@ from dmp_otsa_ros.nodes.goal_tracker_node import GoalTrackerNode
 from dmp_otsa_ros.nodes.planner_node import PlannerNode
 from dmp_otsa_ros.ros import qos
 from dmp_otsa_ros.ros.convert import odometry_from_msg
+from dmp_otsa_ros.sim.runner import run_scenario
 
 PAD = np.array([-1.0, 1.0, 0.0])
 PATIENT = {'lockstep_timeout': 10.0}    # s (wall): never skip a planner tick in a test
@@ -80,8 +81,23 @@ def test_stationary_landing_through_the_graph_ends_done_within_5cm(graph):
     assert dyn.lockstep_misses == 0
 
 
-def test_moving_pad_with_a_push_lands_on_the_pad(context):
-    g, r = _run(context, 'ivc_moving_goal')                 # paper Section IV-C
+@pytest.fixture(scope='module')
+def flights():
+    """Fly the paper's IV-B push (OTSA, NOA) and IV-C moving pad (OTSA) through the graph."""
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    out = {}
+    try:
+        for name, mode in (('ivb_impulse', 'otsa'), ('ivb_impulse', 'noa'),
+                           ('ivc_moving_goal', 'otsa')):
+            out[name, mode] = _run(ctx, name, mode, seed=0)
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    return out
+
+
+def test_moving_pad_with_a_push_lands_on_the_pad(flights):
+    g, r = flights['ivc_moving_goal', 'otsa']               # paper Section IV-C
     assert r['outcome'] == 'done' and r['landed'] and r['landed_on'] == 'pad'
     assert r['contact'] == 'touchdown'                      # on_done: land flew it down
     assert g.world.quad.landed_on == 'pad'
@@ -94,10 +110,63 @@ def test_moving_pad_with_a_push_lands_on_the_pad(context):
     assert 7.0 < r['wait_s'] < 8.0                          # the pad reached [-1, 0, 0]
 
 
-def test_the_push_costs_noa_more_than_otsa(context):
-    errors = {mode: _run(context, 'ivb_impulse', mode)[1]['final_error_m']
+def test_the_push_costs_noa_more_than_otsa(flights):
+    errors = {mode: flights['ivb_impulse', mode][1]['final_error_m']
               for mode in ('otsa', 'noa')}                  # paper Section IV-B, Fig. 3
     assert errors['otsa'] < 0.05 and errors['noa'] > 2.0 * errors['otsa']
+
+
+def _push_and_phase_rates(g):
+    """(tau when the push began, its max until 1 s after, phase rate before, during)."""
+    truth = np.array(g.truth)
+    pushed = truth[np.linalg.norm(truth[:, 14:17], axis=1) > 0.0, 0]
+    a, b = pushed[0], pushed[-1]                            # the push's stamps (IV-B: no wind)
+    tau = np.array(g.log.rows['planner/tau'])
+    phase = np.array(g.log.rows['planner/phase'])
+
+    def rate(t0, t1):                                       # -d ln(s) / dt = alpha_x / tau
+        s0, s1 = np.interp([t0, t1], phase[:, 0], phase[:, 1])
+        return -(np.log(s1) - np.log(s0)) / (t1 - t0)
+    during = tau[(tau[:, 0] >= a) & (tau[:, 0] <= b + 1.0), 1]
+    return np.interp(a, tau[:, 0], tau[:, 1]), during.max(), rate(a - 1.0, a), rate(a, b)
+
+
+def test_otsa_on_dynamics_node_slows_under_the_push_and_still_lands_on_the_pad(flights):
+    # What OTSA is for, flown by the simulated airframe (not a perfect-tracking stand-in):
+    # the 1.4 N push drags the vehicle off its setpoint, tau rises, the phase slows, and
+    # the landing still ends on the pad. NOA under the same push does not slow at all.
+    g, r = flights['ivb_impulse', 'otsa']
+    tau_at_push, tau_max, before, during = _push_and_phase_rates(g)
+    assert r['max_tracking_error_m'] > 0.2                  # the push really acted
+    assert tau_max > 1.5 * tau_at_push                      # tau rises under the push
+    assert during < 0.8 * before                            # the phase slows
+    assert r['landed'] and r['landed_on'] == 'pad' and r['touchdown_error_m'] < 0.05
+    _, noa_tau_max, noa_before, noa_during = _push_and_phase_rates(
+        flights['ivb_impulse', 'noa'][0])
+    assert noa_during > 0.95 * noa_before and noa_tau_max == pytest.approx(9.66, abs=0.05)
+
+
+# The ROS graph and the ROS-free runner fly the same loop (dmp_otsa_ros.sim.loop): on the
+# same scenario and seed they must agree on the outcome and, within these tolerances, on
+# the figures. Measured differences (2026-12-16): at most 0.5 cm and 0.03 s of tau.
+ERROR_TOLERANCE = 0.01      # m, final and touchdown errors
+DURATION_TOLERANCE = 0.05   # s
+TAU_TOLERANCE = 0.02        # relative, max tau
+
+
+@pytest.mark.parametrize('tracker', [True, False], ids=['tracked_pad', 'true_pad'])
+@pytest.mark.parametrize('flight', [('ivb_impulse', 'otsa'), ('ivb_impulse', 'noa'),
+                                    ('ivc_moving_goal', 'otsa')], ids='-'.join)
+def test_the_graph_and_the_ros_free_runner_give_the_same_landing(flights, flight, tracker):
+    g, graph = flights[flight]
+    runner = run_scenario(g.scenario, flight[1], 0, record=False, tracker=tracker).metrics()
+    assert graph['lockstep_misses'] == 0
+    assert graph['outcome'] == runner['outcome'] == 'done'
+    assert graph['landed'] is runner['landed'] is True
+    for key in ('final_error_m', 'final_error_xy_m', 'touchdown_error_m'):
+        assert graph[key] == pytest.approx(runner[key], abs=ERROR_TOLERANCE), key
+    assert graph['duration_s'] == pytest.approx(runner['duration_s'], abs=DURATION_TOLERANCE)
+    assert graph['max_tau_s'] == pytest.approx(runner['max_tau_s'], rel=TAU_TOLERANCE)
 
 
 def test_whole_graph_under_a_namespace(context, tmp_path):

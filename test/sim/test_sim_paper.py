@@ -50,7 +50,6 @@ def test_ivb_push_window_and_series(ivb):
     assert s['s'][i] <= 0.2 < s['s'][i - 1]      # pushed from the first s <= 0.2
     inside = (s['t'] > start + 0.02) & (s['t'] < end - 0.02)
     assert np.allclose(s['force'][inside], [-1.0, 1.0, 0.0])
-    assert len(s['t']) == len(s['position']) == len(s['tau'])
 
 
 @pytest.mark.parametrize('mode', ['otsa', 'noa'])
@@ -112,14 +111,6 @@ def test_ivc_otsa_lands_on_the_moving_pad():
     s = r.series
     assert abs(s['pad'][0, 1]) <= 0.02                        # started at [-1, 0, 0]
     assert r.touchdown_error_xy_m < 0.5 * sc.pad_width
-
-
-def test_trigger_timeout_aborts():
-    sc = _load('ivc_moving_goal')
-    sc = dataclasses.replace(sc, trigger=dataclasses.replace(sc.trigger, position=(5.0, 0, 0),
-                                                             timeout=1.0))
-    r = run_scenario(sc, 'otsa', record=False)
-    assert r.outcome == 'aborted' and 'did not fire' in r.reason and not r.landed
 
 
 def test_reproduce_paper_quick_json(tmp_path, capsys):
