@@ -243,11 +243,12 @@ def run_scenario(scenario, mode: str = 'otsa', seed: int | None = None, *,
         if tick.s is not None:
             rows['planner/tau'].append([now, tick.tau])
             rows['planner/phase'].append([now, tick.s])
-            world.set_phase(tick.s)
         if t_start is not None:
             rec.add(world.time - t_start, world, sup.planner,
                     1.0 if sup.state is State.LANDING else 0.0)
         world.tick(dt, physics_hz)
+        if tick.s is not None:      # in lock-step planner/phase arrives after the step
+            world.set_phase(tick.s)
         k += 1
         pad.measure(k * dt)
         truth.append(truth_row(k * dt, world))

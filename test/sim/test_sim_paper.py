@@ -47,7 +47,9 @@ def test_ivb_push_window_and_series(ivb):
     (start, end), = r.windows
     assert end - start == pytest.approx(3.0)
     i = int(np.searchsorted(s['t'], start))
-    assert s['s'][i] <= 0.2 < s['s'][i - 1]      # pushed from the first s <= 0.2
+    # pushed from the tick after the first s <= 0.2: the phase reaches the airframe
+    # after that tick's step (as planner/phase does in the lock-stepped graph)
+    assert s['s'][i - 1] <= 0.2 < s['s'][i - 2]
     inside = (s['t'] > start + 0.02) & (s['t'] < end - 0.02)
     assert np.allclose(s['force'][inside], [-1.0, 1.0, 0.0])
 
