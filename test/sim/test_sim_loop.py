@@ -73,3 +73,19 @@ def test_a_trigger_that_never_fires_aborts_after_its_timeout():
     assert r.outcome is RunOutcome.ABORTED and not r.landed
     assert r.reason == "trigger 'pad_reaches' did not fire within 1 s"
     assert r.sim_time_s == pytest.approx(1.0, abs=0.02)
+
+
+def test_the_pad_reaches_trigger_waits_until_the_pad_is_there_not_just_near():
+    # ivc_moving_goal: the pad moves +y at 0.4 m/s to [-1, 0, 0] (tolerance 2 cm). While
+    # it still approaches, 2 cm short is not yet "reached"; at the point or just past it is.
+    trig = _load('ivc_moving_goal').trigger
+    vehicle, v = (0.0, 0.0, 2.0), (0.0, 0.4, 0.0)
+    assert not trig.fired(7.45, (-1.0, -0.019, 0.0), vehicle, v)    # near, still coming
+    assert trig.fired(7.5, (-1.0, 0.0, 0.0), vehicle, v)            # there
+    assert trig.fired(7.55, (-1.0, 0.019, 0.0), vehicle, v)         # just past
+    assert not trig.fired(7.6, (-1.0, 0.021, 0.0), vehicle, v)      # beyond the tolerance
+    # the horizontal trigger is not judged here but by the supervisor (trigger: radius)
+    within = dataclasses.replace(trig, type='pad_within', distance=5.0)
+    assert not within.fired(0.0, (-1.0, 0.0, 0.0), vehicle, v)
+    r = run_scenario(_load('ivc_moving_goal'), 'otsa', record=True)
+    assert -1e-9 <= r.series['pad'][0, 1] <= 0.4 * 0.01 + 1e-9       # started at the point
