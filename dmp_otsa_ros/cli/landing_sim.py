@@ -9,7 +9,7 @@ landing_sim: the whole graph on the simulated airframe, one scenario, a result.
                 [--no-mcap] [--quiet]
 
 runs ``planner_node``, ``goal_tracker_node`` and ``dynamics_node`` (and a topic
-log) in one process on one executor (:mod:`dmp_otsa_ros.cli.sim_graph` says why),
+log) in one process on one executor (:mod:`dmp_otsa_ros.graph.sim_graph` says why),
 on a scenario of ``config/scenarios/`` -- by default ``ivc_moving_goal``, the
 paper's moving pad with a push (Section IV-C). It starts the maneuver the way
 the scenario says, prints one progress line per simulated second, the outcome,
@@ -125,6 +125,7 @@ def _progress_line(f: dict) -> str:
 def _outcome_text(r: dict) -> str:
     cm = (lambda v: '-' if v is None else f'{100 * v:.1f} cm')
     head = {'done': 'DONE (the phase reached s_end)', 'aborted': 'ABORTED',
+            'ceiling': 'ABORTED (the planner\'s tau or duration ceiling)',
             'timeout': 'TIMEOUT'}.get(r['outcome'], r['outcome'])
     lines = [f"outcome: {head}: {r['reason']}",
              f"landed on the pad: {'yes' if r['landed'] else 'no'}"
@@ -229,7 +230,7 @@ def main(argv=None) -> int:
     args.scenario = args.scenario or DEFAULT_SCENARIO
     import rclpy
 
-    from dmp_otsa_ros.cli.sim_graph import SimGraph
+    from dmp_otsa_ros.graph.sim_graph import SimGraph
 
     speed = None if args.realtime else args.speed
     context = rclpy.Context()
