@@ -12,6 +12,7 @@ CONSOLE_SCRIPTS = [
     'goal_tracker_node = dmp_otsa_ros.nodes.goal_tracker_node:main',
     'mavlink_bridge_node = dmp_otsa_ros.nodes.mavlink_bridge_node:main',
     'dynamics_node = dmp_otsa_ros.nodes.dynamics_node:main',
+    'companion = dmp_otsa_ros.nodes.companion:main',
     'landing_sim = dmp_otsa_ros.cli.landing_sim:main',
     'reproduce_paper = dmp_otsa_ros.cli.reproduce_paper:main',
 ]

@@ -22,6 +22,11 @@ NODES = {  # executable: (node name, parameter file)
     'mavlink_bridge_node': ('mavlink_bridge_node', 'bridge.yaml'),
     'dynamics_node': ('dynamics_node', 'dynamics.yaml'),
 }
+# executables running several nodes: executable: ((node name, parameter file), ...)
+MULTI_NODES = {
+    'companion': (NODES['mavlink_bridge_node'], NODES['planner_node'],
+                  NODES['goal_tracker_node']),
+}
 
 
 def console_scripts(setup_py: Path):
@@ -39,29 +44,24 @@ def fail(msg):
 
 
 def node_answers(exe: Path, node: str, params: Path) -> None:
+    nodes_answer(exe, [(node, params)])
+
+
+def nodes_answer(exe: Path, nodes) -> None:
+    """Start ``exe`` with every (node, parameter file); each node must answer."""
     import rclpy
     from rcl_interfaces.srv import ListParameters
 
-    proc = subprocess.Popen([str(exe), '--ros-args', '--params-file', str(params)],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    cmd = [str(exe), '--ros-args']
+    for _, params in nodes:
+        cmd += ['--params-file', str(params)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     probe = rclpy.create_node('install_probe', context=ctx)
-    client = probe.create_client(ListParameters, f'/{node}/list_parameters')
     try:
-        deadline = time.monotonic() + 30.0
-        while not client.wait_for_service(timeout_sec=0.5):
-            if proc.poll() is not None or time.monotonic() > deadline:
-                out = proc.communicate(timeout=5)[0] if proc.poll() is not None else ''
-                fail(f'{exe.name} did not come up (exit {proc.poll()}):\n{out}')
-        future = client.call_async(ListParameters.Request())
-        executor = rclpy.executors.SingleThreadedExecutor(context=ctx)
-        executor.add_node(probe)
-        executor.spin_until_future_complete(future, timeout_sec=10.0)
-        if not future.done():
-            fail(f'{exe.name} did not answer list_parameters')
-        names = future.result().result.names
-        print(f'  {exe.name}: up, {len(names)} parameters')
+        for node, _ in nodes:
+            _list_parameters(proc, exe, probe, ctx, node, ListParameters)
     finally:
         proc.terminate()
         try:
@@ -70,6 +70,26 @@ def node_answers(exe: Path, node: str, params: Path) -> None:
             proc.kill()
         probe.destroy_node()
         rclpy.try_shutdown(context=ctx)
+
+
+def _list_parameters(proc, exe: Path, probe, ctx, node: str, srv) -> None:
+    import rclpy
+
+    client = probe.create_client(srv, f'/{node}/list_parameters')
+    deadline = time.monotonic() + 30.0
+    while not client.wait_for_service(timeout_sec=0.5):
+        if proc.poll() is not None or time.monotonic() > deadline:
+            out = proc.communicate(timeout=5)[0] if proc.poll() is not None else ''
+            fail(f'{exe.name} did not come up (exit {proc.poll()}):\n{out}')
+    future = client.call_async(srv.Request())
+    executor = rclpy.executors.SingleThreadedExecutor(context=ctx)
+    executor.add_node(probe)
+    executor.spin_until_future_complete(future, timeout_sec=10.0)
+    executor.remove_node(probe)
+    if not future.done():
+        fail(f'{exe.name} did not answer list_parameters for {node}')
+    names = future.result().result.names
+    print(f'  {exe.name}: {node} up, {len(names)} parameters')
 
 
 def main():
@@ -94,6 +114,9 @@ def main():
         if name in NODES:
             node, params = NODES[name]
             node_answers(exe, node, share / 'config' / params)
+        elif name in MULTI_NODES:
+            nodes_answer(exe, [(node, share / 'config' / params)
+                               for node, params in MULTI_NODES[name]])
         else:
             res = subprocess.run([str(exe), '--help'], capture_output=True, text=True,
                                  timeout=60)

@@ -119,3 +119,19 @@ def test_setup_py_installs_the_launch_and_config_files(monkeypatch):
         assert found, pattern
         expected.update({f.relative_to(ROOT).as_posix(): dest for f in found})
     assert {f: installed.get(f) for f in expected} == expected
+
+
+def test_the_one_process_launch_file_runs_companion_with_the_three_files():
+    nodes = _nodes(ROOT / 'launch' / 'companion_process.launch.py')
+    assert len(nodes) == 1
+    node = nodes[0]
+    assert node['package'] == 'dmp_otsa_ros' and node['executable'] == 'companion'
+    assert _console_scripts()['companion'] == 'dmp_otsa_ros.nodes.companion:main'
+    assert node['name'] is None                 # a name would rename all three nodes alike
+    # the same files as companion.launch.py, each keyed by the node it is for
+    assert sorted(node['files']) == sorted(EXPECTED['companion.launch.py'].values())
+    for exe, name in EXPECTED['companion.launch.py'].items():
+        assert exe in yaml.safe_load((ROOT / 'config' / name).read_text())
+    from dmp_otsa_ros.nodes import companion
+    assert {cls.__name__ for cls in companion.NODES} == {
+        'PlannerNode', 'GoalTrackerNode', 'MavlinkBridgeNode'}

@@ -6,7 +6,8 @@ from rclpy.parameter import Parameter
 
 from dmp_otsa_ros.nodes.dynamics_node import DynamicsNode
 from dmp_otsa_ros.nodes.planner_node import PlannerNode
-from dmp_otsa_ros.ros.spin import EXIT_CRASHED, run_node
+from dmp_otsa_ros.ros.spin import (EXECUTOR_ENV, EXECUTORS, EXIT_CRASHED, executor_choice,
+                                   run_node)
 
 
 class _Boom(RuntimeError):
@@ -78,3 +79,49 @@ def test_run_node_calls_the_planner_hook_when_another_callback_raises(capfd):
     assert status == EXIT_CRASHED
     assert built[0].failed and built[0].supervisor.state.value == 'ABORTED'
     assert 'planner_node stopped: _Boom' in err and 'a bug in another callback' in err
+
+
+@pytest.mark.parametrize('executor', EXECUTORS)
+def test_every_executor_runs_the_node_and_reports_a_crash(executor, capfd):
+    """planner_node under each --executor: its timers tick and a raising callback is loud."""
+    built = []
+
+    def factory():
+        node = PlannerNode(parameter_overrides=[Parameter('demo_duration', value=1.0)])
+        built.append(node)
+        states = node._pub_state.publish
+        node.sent = []
+
+        def record(msg):
+            node.sent.append(msg.data)
+            states(msg)
+        node._pub_state.publish = record
+        node.ticks = 0
+
+        def count():
+            node.ticks += 1
+            if node.ticks == 30:                    # ~0.3 s of running timers
+                raise _Boom(f'a bug under {executor}')
+        node.create_timer(0.01, count)
+        return node
+
+    status = run_node(factory, 'planner_node', ['planner_node', '--executor', executor])
+    err = capfd.readouterr().err
+    assert status == EXIT_CRASHED
+    assert built[0].ticks == 30                                    # its timers ran
+    assert built[0].sent == ['ABORTED']                  # on_fatal's safe stop, published
+    assert 'planner_node stopped: _Boom' in err and f'a bug under {executor}' in err
+
+
+def test_executor_choice_reads_the_flag_then_the_environment(monkeypatch):
+    monkeypatch.delenv(EXECUTOR_ENV, raising=False)
+    assert executor_choice(['x']) == 'single'
+    assert executor_choice(['x', '--executor', 'events', '--ros-args', '-p', 'a:=1']) == 'events'
+    assert executor_choice(['x', '--executor=multi']) == 'multi'
+    assert executor_choice(['x', '--ros-args', '--executor', 'events']) == 'single'
+    monkeypatch.setenv(EXECUTOR_ENV, 'events')
+    assert executor_choice(['x']) == 'events'
+    with pytest.raises(ValueError, match="'fast' is unknown"):
+        executor_choice(['x', '--executor', 'fast'])
+    with pytest.raises(ValueError, match='needs a value'):
+        executor_choice(['x', '--executor'])
