@@ -40,7 +40,7 @@ from dmp_otsa_ros.core.params import PLANNER_PARAM_SPECS, PlannerParams
 from dmp_otsa_ros.core.supervisor import (SUPERVISOR_PARAM_SPECS, State, Supervisor,
                                           SupervisorParams)
 from dmp_otsa_ros.ros import qos
-from dmp_otsa_ros.ros.convert import (float64_msg, odometry_from_msg, setpoint_to_msg,
+from dmp_otsa_ros.ros.convert import (float64_msg, odometry_state_from_msg, setpoint_to_msg,
                                       string_msg)
 from dmp_otsa_ros.ros.parameters import NodeParameters
 from dmp_otsa_ros.ros.spin import run_node
@@ -97,7 +97,7 @@ class PlannerNode(Node):
     def _odometry(self, msg: Odometry, topic: str, sink) -> None:
         now = self._now()
         try:
-            data = odometry_from_msg(msg)
+            data = odometry_state_from_msg(msg)
         except ValueError as exc:
             self.get_logger().warning(f'{topic} refused: {exc}', throttle_duration_sec=1.0)
             self.supervisor.on_bad_input(now, f'{topic}: {exc}')

@@ -48,7 +48,8 @@ from dmp_otsa_ros.core.frames import (BODY_FRAME, GOAL_CHILD_FRAME, WORLD_FRAME,
 __all__ = [
     'WORLD_FRAME', 'BODY_FRAME', 'GOAL_CHILD_FRAME',
     'time_to_ns', 'time_to_sec', 'ns_to_time', 'sec_to_time', 'to_time_msg',
-    'OdometryData', 'odometry_to_msg', 'odometry_from_msg',
+    'OdometryData', 'odometry_to_msg', 'odometry_from_msg', 'OdometryState',
+    'odometry_state_from_msg',
     'PoseData', 'pose_to_msg', 'pose_from_msg',
     'Setpoint', 'setpoint_to_msg', 'setpoint_from_msg',
     'float64_msg', 'string_msg', 'finite_vector',
@@ -229,10 +230,7 @@ def odometry_to_msg(stamp, position, orientation, velocity, angular_velocity=(0.
     q = _unit_quaternion('odometry orientation', orientation)
     v = finite_vector('odometry velocity', velocity)
     w = finite_vector('odometry angular_velocity', angular_velocity)
-    pose_cov = _covariance('odometry pose_covariance', pose_covariance)
-    twist_cov = _covariance('odometry twist_covariance', twist_covariance)
     rot = quat_xyzw_to_rotation(q)
-    j = _twist_rotation(rot.T)
     msg = Odometry()
     msg.header.stamp = to_time_msg(stamp)
     msg.header.frame_id = frame_id
@@ -240,10 +238,14 @@ def odometry_to_msg(stamp, position, orientation, velocity, angular_velocity=(0.
     _set_xyz(msg.pose.pose.position, p)
     o = msg.pose.pose.orientation
     o.x, o.y, o.z, o.w = (float(c) for c in q)
-    msg.pose.covariance = pose_cov.ravel()
+    if pose_covariance is not None:      # else the message's own zeros
+        msg.pose.covariance = _covariance('odometry pose_covariance', pose_covariance).ravel()
     _set_xyz(msg.twist.twist.linear, rot.T @ v)
     _set_xyz(msg.twist.twist.angular, w)
-    msg.twist.covariance = (j @ twist_cov @ j.T).ravel()
+    if twist_covariance is not None:
+        twist_cov = _covariance('odometry twist_covariance', twist_covariance)
+        j = _twist_rotation(rot.T)
+        msg.twist.covariance = (j @ twist_cov @ j.T).ravel()
     return msg
 
 
@@ -272,6 +274,60 @@ def odometry_from_msg(msg: Odometry, *, frame_id: Optional[str] = WORLD_FRAME,
         frame_id=msg.header.frame_id, child_frame_id=msg.child_frame_id,
         position=p, orientation=q, velocity=rot @ v_child, angular_velocity=w,
         pose_covariance=pose_cov, twist_covariance=j @ twist_cov @ j.T)
+
+
+@dataclass(frozen=True)
+class OdometryState:
+    """What a consumer of the state needs from a nav_msgs/Odometry (velocity world frame)."""
+
+    stamp: float
+    position: tuple           # m, in the message's frame_id
+    velocity: tuple           # m/s, world frame
+    yaw: float                # rad, ENU
+
+
+def odometry_state_from_msg(msg: Odometry, *,
+                            frame_id: Optional[str] = WORLD_FRAME) -> OdometryState:
+    """
+    Read the stamp, position, world velocity and yaw of a nav_msgs/Odometry, fast.
+
+    The same checks and error texts as :func:`odometry_from_msg` (frame, finite
+    numbers covariances included, unit quaternion) in plain floats, without
+    building the rotated covariances: the planner's path, 100 times a second.
+    """
+    _check_frame('odometry header', msg.header.frame_id, frame_id)
+    pose = msg.pose.pose
+    p = _finite_xyz('odometry position', pose.position)
+    o = pose.orientation
+    x, y, z, w = o.x, o.y, o.z, o.w
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
+    if not math.isfinite(norm):
+        raise ValueError(f'odometry orientation = {[x, y, z, w]} is not finite')
+    if abs(norm - 1.0) > _QUAT_NORM_TOL:
+        raise ValueError(f'odometry orientation = {[x, y, z, w]} is not a unit quaternion '
+                         f'(norm {norm:.3g})')
+    x, y, z, w = x / norm, y / norm, z / norm, w / norm
+    twist = msg.twist.twist
+    vx, vy, vz = _finite_xyz('odometry twist linear', twist.linear)
+    _finite_xyz('odometry twist angular', twist.angular)
+    for name, cov in (('pose', msg.pose.covariance), ('twist', msg.twist.covariance)):
+        if not math.isfinite(float(np.sum(cov))):
+            raise ValueError(f'odometry {name} covariance is not finite')
+    velocity = ((1 - 2 * (y * y + z * z)) * vx + 2 * (x * y - z * w) * vy
+                + 2 * (x * z + y * w) * vz,
+                2 * (x * y + z * w) * vx + (1 - 2 * (x * x + z * z)) * vy
+                + 2 * (y * z - x * w) * vz,
+                2 * (x * z - y * w) * vx + 2 * (y * z + x * w) * vy
+                + (1 - 2 * (x * x + y * y)) * vz)
+    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return OdometryState(time_to_sec(msg.header.stamp), p, velocity, yaw)
+
+
+def _finite_xyz(name: str, v) -> tuple:
+    x, y, z = v.x, v.y, v.z
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+        raise ValueError(f'{name} = {[x, y, z]} is not finite')
+    return x, y, z
 
 
 # ----------------------------------------------------------------------- pose

@@ -143,3 +143,35 @@ def test_validate_value_covers_bool_and_string_kinds():
     with pytest.raises(ValueError, match="'frame'"):
         validate_value(name, '')
     assert descriptor_from_spec(flag).type == ParameterType.PARAMETER_BOOL
+
+
+@settings(max_examples=50, deadline=None, derandomize=True)
+@given(p=vec3, v=vec3, rpy=st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0),
+                                     st.floats(-3.1, 3.1)))
+def test_the_fast_odometry_state_reads_what_odometry_from_msg_reads(p, v, rpy):
+    msg = cv.odometry_to_msg(3.5, p, _attitude(*rpy), v, (0.1, 0.2, 0.3),
+                             pose_covariance=np.eye(6))
+    full, fast = cv.odometry_from_msg(msg), cv.odometry_state_from_msg(msg)
+    assert fast.stamp == full.stamp == 3.5
+    assert np.allclose(fast.position, full.position)
+    assert np.allclose(fast.velocity, full.velocity, atol=1e-9)
+    assert fast.yaw == pytest.approx(full.yaw, abs=1e-12)
+
+
+@pytest.mark.parametrize('spoil, match', [
+    (lambda m: setattr(m.header, 'frame_id', 'odom'), "frame_id 'odom'"),
+    (lambda m: setattr(m.pose.pose.position, 'y', math.nan), 'odometry position'),
+    (lambda m: setattr(m.twist.twist.linear, 'z', math.inf), 'twist linear'),
+    (lambda m: setattr(m.twist.twist.angular, 'x', math.nan), 'twist angular'),
+    (lambda m: setattr(m.pose.pose.orientation, 'w', 0.0), 'not a unit quaternion'),
+    (lambda m: setattr(m.pose.pose.orientation, 'x', math.nan), 'orientation'),
+    (lambda m: m.pose.covariance.__setitem__(7, math.nan), 'covariance'),
+    (lambda m: m.twist.covariance.__setitem__(0, math.inf), 'covariance'),
+])
+def test_the_fast_odometry_state_refuses_what_odometry_from_msg_refuses(spoil, match):
+    msg = cv.odometry_to_msg(1.0, (0, 0, 0), (0, 0, 0, 1), (0, 0, 0))
+    spoil(msg)
+    with pytest.raises(ValueError, match=match):
+        cv.odometry_from_msg(msg)
+    with pytest.raises(ValueError, match=match):
+        cv.odometry_state_from_msg(msg)
