@@ -78,7 +78,7 @@ def role_node(args, rest) -> int:
 
 
 def role_bare(args, rest) -> int:
-    """The floor: a 100 Hz timer publishing a setpoint message, under run_node."""
+    """Run the floor: a 100 Hz timer publishing a setpoint message, under run_node."""
     from rclpy.node import Node
     from trajectory_msgs.msg import MultiDOFJointTrajectory
 
@@ -107,7 +107,7 @@ def role_bare(args, rest) -> int:
 
 
 def role_autopilot(args, rest) -> int:
-    """The fake ArduCopter, hovering in GUIDED; prints its UDP port, runs until SIGTERM."""
+    """Run the fake ArduCopter hovering in GUIDED; print its UDP port; stop on SIGTERM."""
     sys.path.insert(0, os.path.join(ROOT, 'test', 'mavlink'))
     from fake_ardupilot import FakeArduCopter
     peer = FakeArduCopter()

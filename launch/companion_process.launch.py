@@ -2,7 +2,7 @@
 The companion computer in ONE process: the ``companion`` executable.
 
     ros2 launch dmp_otsa_ros companion_process.launch.py [namespace:=uav1] \
-        [executor:=events]
+        [executor:=single]
 
 The same nodes (mavlink_bridge_node, planner_node, goal_tracker_node), parameter
 files, topics and services as companion.launch.py, on one executor: one Python
@@ -27,7 +27,7 @@ def generate_launch_description():
     return LaunchDescription([
         DeclareLaunchArgument('namespace', default_value='',
                               description='namespace of the vehicle (empty: none)'),
-        DeclareLaunchArgument('executor', default_value='single',
+        DeclareLaunchArgument('executor', default_value='events',
                               description="'single', 'events' or 'multi' (rclpy executor)"),
         Node(package=PACKAGE, executable='companion', namespace=LaunchConfiguration('namespace'),
              output='screen', arguments=['--executor', LaunchConfiguration('executor')],

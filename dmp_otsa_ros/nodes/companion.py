@@ -11,7 +11,9 @@ applies to that node only (``/**`` to all)::
         --params-file config/tracker.yaml --params-file config/bridge.yaml
 
 ``--executor {single,events,multi}`` (before ``--ros-args``) picks the executor
-(:func:`dmp_otsa_ros.ros.spin.run_node`). Exit status 1 if a node refuses to start
+(:func:`dmp_otsa_ros.ros.spin.run_node`); the default here is ``events``
+(rclpy.experimental.EventsExecutor): measured in benchmarks/README.md, it is the one
+that holds the 100 Hz loop on a third of a core. Exit status 1 if a node refuses to start
 (the others are not started), 2 if a callback of any node raised (planner_node's
 safe stop runs first).
 """
@@ -45,7 +47,7 @@ def build_nodes(classes=NODES, **kwargs) -> list:
 def main(args=None):
     """Run the three nodes on one executor until shutdown; exit status 1 or 2 as each node's."""
     return run_node(build_nodes, 'companion', args,
-                    refusals=(ValueError, RuntimeError, OSError))
+                    refusals=(ValueError, RuntimeError, OSError), executor='events')
 
 
 if __name__ == '__main__':

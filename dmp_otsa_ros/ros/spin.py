@@ -2,7 +2,8 @@
 The one ``main()`` of every node: init, build, spin, shut down (the Jazzy pattern).
 
 Every executable takes ``--executor {single,events,multi}`` before ``--ros-args``
-(default ``single``, or the ``DMP_OTSA_EXECUTOR`` environment variable): rclpy's
+(else the ``DMP_OTSA_EXECUTOR`` environment variable, else ``single``; ``companion``:
+``events``): rclpy's
 SingleThreadedExecutor (what ``rclpy.spin`` uses), ``rclpy.experimental.EventsExecutor``
 (C++, no wait set rebuilt per wake-up: about half the CPU) or the MultiThreadedExecutor.
 """
@@ -48,19 +49,19 @@ def make_executor(kind: str, context=None):
     raise ValueError(f'executor {kind!r} is unknown: expected one of {", ".join(EXECUTORS)}')
 
 
-def executor_choice(args: Optional[Sequence[str]] = None) -> str:
+def executor_choice(args: Optional[Sequence[str]] = None, default: str = 'single') -> str:
     """
     Return the executor asked for by ``--executor NAME`` (or ``--executor=NAME``).
 
     ``args`` is the full command line (``sys.argv`` when None); ROS arguments
     (after ``--ros-args``) are not looked at. Without the flag: the
-    ``DMP_OTSA_EXECUTOR`` environment variable, else ``single``. ValueError names
+    ``DMP_OTSA_EXECUTOR`` environment variable, else ``default``. ValueError names
     a missing or unknown value.
     """
     argv = list(sys.argv if args is None else args)
     if '--ros-args' in argv:
         argv = argv[:argv.index('--ros-args')]
-    kind = os.environ.get(EXECUTOR_ENV) or 'single'
+    kind = os.environ.get(EXECUTOR_ENV) or default
     for i, arg in enumerate(argv):
         if arg == '--executor':
             if i + 1 >= len(argv):
@@ -93,12 +94,14 @@ Built = Union[Node, Sequence[Node]]
 
 
 def run_node(factory: Callable[[], Built], name: str, args=None,
-             refusals: Tuple[Type[BaseException], ...] = (ValueError,)) -> int:
+             refusals: Tuple[Type[BaseException], ...] = (ValueError,),
+             executor: str = 'single') -> int:
     """
     Run the node(s) ``factory()`` builds until shutdown; return the exit status.
 
     ``factory`` returns one node, or a sequence of nodes spun together on one
-    executor (the ``companion`` executable); the executor is :func:`executor_choice`'s.
+    executor (the ``companion`` executable); the executor is :func:`executor_choice`'s
+    (``executor``: its default).
     The nodes are built before the ``try`` (docs/design.md): if building raises one of
     ``refusals`` (a parameter out of range, a bad scenario, a link that cannot
     open) or the ``--executor`` value is unknown, the reason is logged as fatal
@@ -111,7 +114,7 @@ def run_node(factory: Callable[[], Built], name: str, args=None,
     """
     rclpy.init(args=args)
     try:
-        kind = executor_choice(args)
+        kind = executor_choice(args, executor)
         built = factory()
     except refusals as exc:
         rclpy.logging.get_logger(name).fatal(f'refusing to start: {exc}')

@@ -119,6 +119,7 @@ def test_executor_choice_reads_the_flag_then_the_environment(monkeypatch):
     assert executor_choice(['x', '--executor', 'events', '--ros-args', '-p', 'a:=1']) == 'events'
     assert executor_choice(['x', '--executor=multi']) == 'multi'
     assert executor_choice(['x', '--ros-args', '--executor', 'events']) == 'single'
+    assert executor_choice(['x'], default='events') == 'events'
     monkeypatch.setenv(EXECUTOR_ENV, 'events')
     assert executor_choice(['x']) == 'events'
     with pytest.raises(ValueError, match="'fast' is unknown"):
