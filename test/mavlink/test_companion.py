@@ -47,7 +47,7 @@ class Probe(Node):
             pose_to_msg(self.get_clock().now(), PAD)))
 
     def parameters(self, graph, node: str, names) -> list:
-        """The values of ``names`` on ``node``, through its get_parameters service."""
+        """Return the values of ``names`` on ``node``, through its get_parameters service."""
         client = self.create_client(GetParameters, f'/{node}/get_parameters')
         assert graph.spin_until(client.service_is_ready, 20.0), f'{node} has no parameters'
         future = client.call_async(GetParameters.Request(names=list(names)))
