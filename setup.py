@@ -15,6 +15,7 @@ CONSOLE_SCRIPTS = [
     'companion = dmp_otsa_ros.nodes.companion:main',
     'landing_sim = dmp_otsa_ros.cli.landing_sim:main',
     'reproduce_paper = dmp_otsa_ros.cli.reproduce_paper:main',
+    'flight_recorder = dmp_otsa_ros.ros.recorder:main',
 ]
 
 setup(
@@ -30,7 +31,8 @@ setup(
     ],
     package_data={PACKAGE: []},
     python_requires='>=3.10',
-    install_requires=['numpy', 'pyyaml', 'filterpy', 'pymavlink', 'pyserial', 'matplotlib'],
+    install_requires=['numpy', 'pyyaml', 'filterpy', 'pymavlink', 'pyserial', 'matplotlib',
+                      'mcap', 'mcap-ros2-support'],
     extras_require={
         # The ROS 2 Jazzy wheels from PyPI, for a machine without a ROS install.
         'ros': ['ros-jazzy-rclpy', 'ros-jazzy-common-interfaces',

@@ -16,7 +16,7 @@ per job; each file of this package is one of them:
 ``gate.py``                 the setpoint gate (a state machine) and the limits
 ``watchdog.py``             the setpoint watchdog and the hold
 ``procedures.py``           take-off, land, ``on_done`` touchdown, mode switches
-``mocap.py``                motion capture -> VISION_POSITION_ESTIMATE
+``mocap.py``                motion capture -> VISION_POSITION_ESTIMATE or ODOMETRY
 ``setpoint.py``             SET_POSITION_TARGET_LOCAL_NED encoding and limits
 ``telemetry.py``            message decoding, frames, boot-time mapping
 ==========================  ===========================================================
@@ -321,6 +321,9 @@ class Bridge:
             self.gate.feed(GateEvent.NO_MANEUVER, f'{change}: no maneuver running')
         elif state == 'DONE' and self.gate.forwarding:
             self.procedures.on_done()
+        elif self.gate.state is GateState.INTERRUPTED:
+            self.gate.feed(GateEvent.MANEUVER_ENDED, f'{change}: the interrupted maneuver is '
+                           'over; its stream stays refused, a new one may start')
         elif self.gate.interrupted:
             self.event('info', f'{change}: still interrupted ({self.gate.interrupted}); '
                        'not forwarded')
@@ -328,7 +331,7 @@ class Bridge:
 
     def on_mocap(self, stamp: float, position, orientation, frame_id: str,
                  ros_now: float | None = None) -> tuple[bool, str]:
-        """Forward a motion-capture pose (ENU, xyzw) as VISION_POSITION_ESTIMATE."""
+        """Forward a motion-capture pose (ENU, xyzw) as ``mocap_message`` says."""
         self.now = self.clock()
         return self.mocap.on_pose(stamp, position, orientation, frame_id, ros_now)
 

@@ -12,7 +12,8 @@ Topics (QoS from :mod:`dmp_otsa_ros.ros.qos`)
     out: ``vehicle/odometry`` (nav_msgs/Odometry, SENSOR_QOS) on every LOCAL_POSITION_NED,
          the status topics of :mod:`dmp_otsa_ros.ros.vehicle_status` (``vehicle/mode``,
          ``vehicle/armed``, ``vehicle/landed_state``, ``vehicle/link``, ``vehicle/guided``)
-         on change and at 1 Hz, ``vehicle/event`` (String) per event.
+         on change and at 1 Hz, ``vehicle/event`` (String) per event, ``/diagnostics``
+         at 1 Hz (:mod:`dmp_otsa_ros.mavlink.diagnostics`).
 Services (std_srvs/Trigger, answered when the procedure is over: the callback is a
 coroutine that awaits an rclpy Future which the procedure resolves when it ends, so the
 executor keeps ticking the link and forwarding mocap poses meanwhile; every procedure has
@@ -38,9 +39,11 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from dmp_otsa_ros.mavlink.bridge import Bridge
 from dmp_otsa_ros.mavlink.config import BRIDGE_PARAM_SPECS, BridgeConfig
+from dmp_otsa_ros.mavlink.diagnostics import BridgeDiagnostics
 from dmp_otsa_ros.mavlink.setpoint import Setpoint
 from dmp_otsa_ros.ros import qos
 from dmp_otsa_ros.ros.convert import odometry_to_msg, pose_from_msg, setpoint_from_msg
+from dmp_otsa_ros.ros.diagnostics import attach_diagnostics
 from dmp_otsa_ros.ros.parameters import NodeParameters, descriptor_from_spec
 from dmp_otsa_ros.ros.vehicle_status import (EVENT_QOS, EVENT_TOPIC, STATUS_TOPICS,
                                              event_message, status_messages)
@@ -80,6 +83,7 @@ class MavlinkBridgeNode(Node):
         self.create_service(Trigger, 'vehicle/land', self._on_land, callback_group=services)
         self.create_timer(1.0 / cfg.tick_rate_hz, self._tick)
         self.create_timer(1.0, lambda: self._publish_status(self.bridge.status()))
+        attach_diagnostics(self, BridgeDiagnostics(self.bridge).statuses)
         self.get_logger().info(
             f'ready: {cfg.fcu_url} as {cfg.system_id}/{cfg.component_id}, signing '
             f'{"on" if self.bridge.signing else "off"}, watchdog {cfg.setpoint_timeout:g} s '

@@ -7,7 +7,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import yaml
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
 
 ROOT = Path(__file__).resolve().parents[2]
 KEYS = {'scenario', 'mode', 'landed', 'final_error_m', 'final_error_xy_m', 'duration_s',
@@ -55,9 +58,34 @@ def test_short_scenario_json_files_and_exit_status(tmp_path):
                  'planner_phase', 'planner_tau', 'clock'):
         assert (out / 'topics' / f'{name}.csv').exists()
     assert (out / 'truth.csv').exists()
+    # run.mcap: every topic of the graph, the setpoints as in the CSV
+    with open(out / 'run.mcap', 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        topics = {c.topic for c in reader.get_summary().channels.values()}
+        setpoints = [m for _, c, _, m in reader.iter_decoded_messages(
+            topics=['/planner/setpoint'], log_time_order=True)]
+    assert {'/clock', '/diagnostics', '/vehicle/odometry', '/goal/pose', '/goal/odometry',
+            '/planner/setpoint', '/planner/state', '/planner/phase', '/planner/tau'} <= topics
+    # the same messages as the CSV's, field for field (the two subscriptions may each miss
+    # the last one or two, in flight when the run ended)
+    csv_rows = {round(float(r[1]) * 1e9): [float(v) for v in r[2:5]] for r in rows[1:]}
+    common = 0
+    for m in setpoints:
+        t = m.points[0].transforms[0].translation
+        key = m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec
+        if key in csv_rows:
+            common += 1
+            assert [t.x, t.y, t.z] == pytest.approx(csv_rows[key], abs=1e-12)
+    assert common >= len(csv_rows) - 3 and len(setpoints) <= len(csv_rows) + 3
 
 
 def test_bad_scenario_is_an_error_naming_it(tmp_path):
     proc = _landing_sim('--scenario', 'no_such_scenario', '--out', str(tmp_path), timeout=60)
     assert proc.returncode == 1
     assert "'scenario' = 'no_such_scenario'" in proc.stderr
+
+
+def test_no_mcap_flag_skips_the_recording():
+    from dmp_otsa_ros.cli.landing_sim import _mcap_path, _parser
+    assert _mcap_path(_parser().parse_args(['--out', 'o'])) == os.path.join('o', 'run.mcap')
+    assert _mcap_path(_parser().parse_args(['--out', 'o', '--no-mcap'])) is None
