@@ -131,7 +131,13 @@ def test_pilot_takeover_aborts_and_land_service(graph, peer):
     assert graph.spin_until(lambda: harness.planner_states[-1:] == ['ABORTED'], 5.0)
     assert harness.status['vehicle/mode'] == 'LOITER'
     assert graph.spin_until(lambda: harness.status['vehicle/guided'] is False, 3.0)
-    assert gate.state.value == 'INTERRUPTED' and 'LOITER' in gate.reason
+    assert graph.spin_until(lambda: any('FORWARDING -> INTERRUPTED' in e and 'LOITER' in e
+                                        for e in harness.events), 3.0), harness.events
+    # still INTERRUPTED, or already BLOCKED if the planner's ABORTED (the interrupted
+    # maneuver's end) reached the bridge first: either way its stream stays refused
+    assert gate.state.value == 'INTERRUPTED' and 'LOITER' in gate.reason or \
+        gate.state.value == 'BLOCKED' and 'interrupted maneuver is over' in gate.reason, \
+        (gate.state, gate.reason)
     # nothing forwarded once the bridge heard the mode change. Counted at the bridge, not
     # on the wire: datagrams sent before it may reach the loaded fake late.
     forwarded = bridge.bridge.counters.values['forwarded']
