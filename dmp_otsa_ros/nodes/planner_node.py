@@ -44,7 +44,7 @@ from dmp_otsa_ros.core.plan_view import PLAN_VIEW_SPECS
 from dmp_otsa_ros.core.supervisor import (SUPERVISOR_PARAM_SPECS, State, Supervisor,
                                           SupervisorParams)
 from dmp_otsa_ros.ros import qos
-from dmp_otsa_ros.ros.convert import (float64_msg, odometry_from_msg, setpoint_to_msg,
+from dmp_otsa_ros.ros.convert import (float64_msg, odometry_state_from_msg, setpoint_to_msg,
                                       string_msg)
 from dmp_otsa_ros.ros.diagnostics import attach_diagnostics
 from dmp_otsa_ros.ros.parameters import NodeParameters
@@ -106,7 +106,7 @@ class PlannerNode(Node):
     def _odometry(self, msg: Odometry, topic: str, sink) -> None:
         now = self._now()
         try:
-            data = odometry_from_msg(msg)
+            data = odometry_state_from_msg(msg)
         except ValueError as exc:
             self.get_logger().warning(f'{topic} refused: {exc}', throttle_duration_sec=1.0)
             self.supervisor.on_bad_input(now, f'{topic}: {exc}')
