@@ -86,8 +86,11 @@ def test_companion_runs_the_three_nodes_with_their_parameter_files(executor, pee
             assert probe.parameters(graph, 'mavlink_bridge_node',
                                     ['fcu_url', 'setpoint_timeout', 'position_rate_hz']) == \
                 [peer.url, 1.0, 50.0]
-            names = {n for n, _ in probe.get_node_names_and_namespaces()}
-            assert {'planner_node', 'goal_tracker_node', 'mavlink_bridge_node'} <= names
+            three = {'planner_node', 'goal_tracker_node', 'mavlink_bridge_node'}
+
+            def names():          # the graph cache fills a little after the services answer
+                return {n for n, _ in probe.get_node_names_and_namespaces()}
+            assert graph.spin_until(lambda: three <= names(), 20.0), names()
             # their topics: the bridge's odometry, the tracker's pad, the planner's state
             assert graph.spin_until(lambda: probe.odometry and probe.goal and probe.guided
                                     and probe.states[-1:] == ['WAITING'], 30.0), \

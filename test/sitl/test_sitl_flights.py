@@ -41,7 +41,7 @@ def ivb_flights(make_graph):
 
 def test_ivb_impulse_otsa_lands_within_3_cm(ivb_flights):
     r = ivb_flights['otsa']
-    assert r['outcome'] == 'done', r
+    assert r['outcome'] == 'done', (r['reason'], r['notes'])
     assert r['landed'] and r['disarmed'], r
     assert r['pushes'], 'the SIM_SHOVE push was never sent'
     assert r['max_tau_s'] > 12.0, 'tau did not rise under the push: OTSA did not adapt'
@@ -50,7 +50,7 @@ def test_ivb_impulse_otsa_lands_within_3_cm(ivb_flights):
 
 def test_ivb_impulse_noa_is_several_times_worse(ivb_flights):
     otsa, noa = ivb_flights['otsa'], ivb_flights['noa']
-    assert noa['outcome'] == 'done' and noa['pushes'], noa
+    assert noa['outcome'] == 'done' and noa['pushes'], (noa['reason'], noa['notes'])
     assert noa['max_tau_s'] < 11.0, 'NOA adapted tau to the error (nominal 9.6 s here)'
     assert noa['final_error_m'] >= 3.0 * otsa['final_error_m'], (noa, otsa)
 
