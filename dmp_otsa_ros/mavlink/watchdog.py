@@ -14,6 +14,13 @@ vehicle by ``watchdog_action``:
     a switch to that mode (gate PROCEDURE).
 
 Either way the stream counts as interrupted: its later setpoints are refused.
+
+The gap is counted in the bridge's *running time*: each gap between two of its own
+ticks counts at most :func:`counted_gap` (5 tick periods, at least 50 ms). A
+planner that stops while the bridge ticks on trips the watchdog after
+``setpoint_timeout`` as before; a stall of the whole process (which stalls the
+planner's setpoints in the same executor, or on a machine busy for a moment) is
+not taken for a dead planner.
 """
 
 from __future__ import annotations
@@ -30,6 +37,11 @@ __all__ = ['Watchdog', 'HOLD_RESEND_PERIOD']
 HOLD_RESEND_PERIOD = 0.5        # s: the hold target is repeated while holding
 
 
+def counted_gap(tick_rate_hz: float) -> float:
+    """Return the most one gap between bridge ticks counts towards the watchdog (s)."""
+    return max(0.05, 5.0 / tick_rate_hz)
+
+
 class Watchdog:
     """Setpoint timeout and hold (module docstring); ``bridge`` is the shared context."""
 
@@ -37,6 +49,9 @@ class Watchdog:
         self.b = bridge
         self.target: Setpoint | None = None        # the hold target, ENU
         self._last_sent = -math.inf
+        self._last_update: float | None = None     # bridge clock of the last update, s
+        self._seen_forward = -math.inf             # the last forward time seen
+        self.silent = 0.0                          # running time since it, s
 
     @property
     def holding(self) -> bool:
@@ -49,11 +64,19 @@ class Watchdog:
         if self.holding and b.gating_ok and self.target is not None \
                 and b.now - self._last_sent >= HOLD_RESEND_PERIOD:
             self._send()
+        dt = 0.0 if self._last_update is None else max(0.0, b.now - self._last_update)
+        self._last_update = b.now
         if not b.gate.forwarding:
             return
-        gap = b.now - b.forwarder.last_forward_time
-        if gap <= b.config.setpoint_timeout:
+        forwarded = b.forwarder.last_forward_time
+        if forwarded != self._seen_forward:
+            self._seen_forward = forwarded
+            self.silent = max(0.0, b.now - forwarded)
+        else:
+            self.silent += min(dt, counted_gap(b.config.tick_rate_hz))
+        if self.silent <= b.config.setpoint_timeout:
             return
+        gap = self.silent
         self.hold(f'setpoint watchdog: no setpoint for {gap:.2f} s (setpoint_timeout '
                   f'{b.config.setpoint_timeout:g} s, {b.config.watchdog_action})')
 

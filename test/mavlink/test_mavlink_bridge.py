@@ -393,3 +393,22 @@ def test_takeoff_refused_until_the_ekf_has_a_position(make_bridge):
         assert peer.armed and peer.vehicle.position[2] > 0.9
     finally:
         peer.close()
+
+
+def test_a_stall_of_the_bridge_itself_is_not_a_dead_planner(peer, make_bridge):
+    # One process, one executor (companion, landing_sim --autopilot sitl): a stall stops
+    # the bridge's ticks and the planner's setpoints alike. The watchdog counts each gap
+    # between its own ticks at most counted_gap() (50 ms here), so a 1 s stall while the
+    # stream flows does not trip it; the stream then stopping with the ticks going on does.
+    rec = make_bridge(peer, setpoint_timeout=0.3, tick_clock=True)
+    ready(rec, peer)
+    here = peer.enu_position()
+    rec.run_until(lambda: False, 0.2, each=lambda: rec.bridge.on_setpoint(sp(here)))
+    rec.ticks_time += 1.0                                  # the whole process stalled 1 s
+    rec.bridge.tick()
+    assert rec.bridge.gate.state.value == 'FORWARDING', rec.texts()
+    # the stream goes on (its first setpoint may wait for a fresh position after the stall)
+    assert rec.run_until(lambda: rec.bridge.on_setpoint(sp(here))[0], 1.0), rec.texts()
+    assert rec.bridge.gate.state.value == 'FORWARDING', rec.texts()
+    assert rec.run_until(lambda: rec.bridge.holding, 2.0)  # now the setpoints stop
+    assert any('setpoint watchdog' in t for t in rec.texts('warn'))
