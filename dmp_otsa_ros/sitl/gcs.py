@@ -119,12 +119,6 @@ class GroundStation:
         with self._lock:
             self.conn.mav.send(msg)
 
-    @property
-    def mode(self) -> Optional[str]:
-        """The autopilot's flight mode name from its last heartbeat."""
-        hb = self.heartbeat
-        return None if hb is None else mavutil.mode_mapping_acm.get(hb.custom_mode)
-
     def set_param(self, name: str, value: float, timeout: float = 3.0) -> None:
         """PARAM_SET and wait for the autopilot's PARAM_VALUE echo (RuntimeError if none)."""
         deadline = time.monotonic() + timeout

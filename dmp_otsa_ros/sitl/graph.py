@@ -103,7 +103,6 @@ class PadPublisher(Node):
         self.sensor = scenario.make_sensor(self.pad, seed)
         self._pub = self.create_publisher(PoseStamped, 'goal/pose', qos.SENSOR_QOS)
         self._t0 = time.monotonic()
-        self.enabled = True
         self.ground = 0.0
         self.create_timer(1.0 / scenario.measurement.rate_hz, self._tick)
 
@@ -112,8 +111,6 @@ class PadPublisher(Node):
         return self.pad.position(0.0) + np.array([0.0, 0.0, self.ground])
 
     def _tick(self) -> None:
-        if not self.enabled:
-            return
         m = self.sensor.measure(time.monotonic() - self._t0)
         if m is not None:
             self._pub.publish(pose_to_msg(self.get_clock().now(),
