@@ -106,7 +106,9 @@ def run_node(factory: Callable[[], Built], name: str, args=None,
     ``refusals`` (a parameter out of range, a bad scenario, a link that cannot
     open) or the ``--executor`` value is unknown, the reason is logged as fatal
     under ``name`` and the status is :data:`EXIT_REFUSED` (1). Ctrl-C and an
-    external shutdown end the spin normally (status 0). An exception out of any
+    external shutdown end the spin normally (status 0), also when a callback that was
+    still running (the multi-threaded executor) raises because the context is already
+    shut down: that is logged at INFO. An exception out of any
     callback is never silent: every node's ``on_fatal(exc)`` runs first if it has
     one (planner_node uses it to stop its setpoints and publish ABORTED), then the
     traceback is logged at FATAL naming the node and the callback, and the status
@@ -130,8 +132,13 @@ def run_node(factory: Callable[[], Built], name: str, args=None,
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as exc:
-        status = EXIT_CRASHED
-        _report_crash(nodes, name, exc)
+        if executor.context.ok():
+            status = EXIT_CRASHED
+            _report_crash(nodes, name, exc)
+        else:   # Ctrl-C came first: a callback still running meets the shut-down context
+            rclpy.logging.get_logger(name).info(
+                f'shutting down: {type(exc).__name__} in a callback after the shutdown '
+                f'began ({exc})')
     finally:
         executor.shutdown()
         for node in nodes:

@@ -104,7 +104,8 @@ def test_companion_runs_the_three_nodes_with_their_parameter_files(executor, pee
             assert peer.rejected == []
         assert proc.poll() is None, 'companion exited'
         proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=20.0) == 0
+        status = proc.wait(timeout=20.0)
+        assert status == 0, proc.stdout.read().decode(errors='replace')[-3000:]
     finally:
         if proc.poll() is None:
             proc.kill()
