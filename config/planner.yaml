@@ -15,7 +15,7 @@ planner_node:
     tau_g_min: 1.732       # m, lower bound of ||g - y0|| (= ||g_d - y0_d||)
     rate_hz: 100.0         # Hz
     s_end: 0.01            # the maneuver ends at this phase
-    mode: "otsa"           # "otsa" or "noa" (the baseline without error adaptation)
+    mode: "otsa"           # "otsa", "noa" (the baseline without error adaptation) or "robust" (DMP-OTSA-R, docs/robust.md)
     # The demonstration (Section IV-B)
     demo_start: [0.0, 0.0, 0.0]
     demo_goal: [1.0, 1.0, 1.0]
@@ -26,6 +26,14 @@ planner_node:
     tau_max: 60.0          # s, a larger tau ends the maneuver as CEILING (abort)
     duration_max: 120.0    # s, a longer maneuver ends as CEILING (abort)
     max_step: 0.1          # s, the most one late tick integrates; a longer gap pauses the maneuver
+    # DMP-OTSA-R (mode "robust" only; docs/robust.md)
+    lag_time: 3.0          # s, T_b: integral time of the horizontal lag compensation
+    lag_max: 0.5           # m, the largest lag compensation
+    lag_error_max: 0.5     # m, a larger horizontal residual is a push: not integrated
+    lag_gain: 0.5          # K_b, proportional part of the lag compensation
+    transient_time: 4.0    # s, T_r: tau adapts to the residual less its low-pass of this time constant
+    tau_growth_max: 3.0    # tau_g at most this times its distance term
+    max_residual: 1.0      # m, a larger horizontal residual ends the maneuver as OFF_TRACK (abort)
     yaw_mode: "hold"       # "hold" the start yaw, or turn to the "pad" heading
     # planner_node (the supervisor around the core; see README "planner_node")
     trigger: "service"        # "service": start on planner/start; "radius": when the pad comes within trigger_radius

@@ -151,8 +151,10 @@ _SPECS: Sequence[ParamSpec] = (
     ParamSpec('s_end', 0.01, 'float', 'the maneuver ends when the phase s falls to s_end',
               1e-6, 0.999),
     ParamSpec('mode', 'otsa', 'choice',
-              "'otsa': DMP-OTSA; 'noa': the baseline without error adaptation",
-              choices=('otsa', 'noa')),
+              "'otsa': DMP-OTSA; 'noa': the baseline without error adaptation; "
+              "'robust': DMP-OTSA-R, OTSA with lag compensation and a bounded tau "
+              '(docs/robust.md)',
+              choices=('otsa', 'noa', 'robust')),
     ParamSpec('demo_start', (0.0, 0.0, 0.0), 'vector3',
               'start y0_d of the prescribed demonstration (Section IV-B)', -1000.0, 1000.0,
               unit='m'),
@@ -175,6 +177,28 @@ _SPECS: Sequence[ParamSpec] = (
               'the longest time one tick integrates (at least 1 / rate_hz); the rest of a '
               'longer gap (a stalled machine, a clock jump) pauses the maneuver instead of '
               'jumping the setpoint', 0.001, 1.0, unit='s'),
+    ParamSpec('lag_time', 3.0, 'float',
+              "mode 'robust': time constant T_b of the horizontal lag estimate b, "
+              "b' = (y_s - y)_xy / T_b; the position setpoint is y - b", 0.1, 100.0, unit='s'),
+    ParamSpec('lag_max', 0.5, 'float',
+              "mode 'robust': the largest lag compensation |b| (horizontal)", 0.0, 5.0,
+              unit='m'),
+    ParamSpec('lag_error_max', 0.5, 'float',
+              "mode 'robust': b integrates only while the horizontal residual |y_s - y| is "
+              'at most this (a push is not a lag)', 0.0, 10.0, unit='m'),
+    ParamSpec('lag_gain', 0.5, 'float',
+              "mode 'robust': proportional part K_b of the lag compensation, "
+              'b + K_b (y_s - y)_xy', 0.0, 5.0),
+    ParamSpec('transient_time', 4.0, 'float',
+              "mode 'robust': time constant T_r of the slow part of the residual; tau "
+              'adapts to |r - LP(r)| only (the transient part)', 0.1, 100.0, unit='s'),
+    ParamSpec('tau_growth_max', 3.0, 'float',
+              "mode 'robust': tau_g is at most this times its distance term (eq. 22), so "
+              'a maneuver lasts at most about this times its nominal duration', 1.0, 100.0),
+    ParamSpec('max_residual', 1.0, 'float',
+              "mode 'robust': a horizontal residual |y_s - y| above this ends the maneuver "
+              'as OFF_TRACK (abort to the hold) instead of landing off the pad', 0.05, 100.0,
+              unit='m'),
     ParamSpec('yaw_mode', 'hold', 'choice',
               "'hold': keep the yaw of the start; 'pad': turn smoothly to the pad's heading",
               choices=('hold', 'pad')),
@@ -217,6 +241,13 @@ class PlannerParams:
     tau_max: float = _default('tau_max')
     duration_max: float = _default('duration_max')
     max_step: float = _default('max_step')
+    lag_time: float = _default('lag_time')
+    lag_max: float = _default('lag_max')
+    lag_error_max: float = _default('lag_error_max')
+    lag_gain: float = _default('lag_gain')
+    transient_time: float = _default('transient_time')
+    tau_growth_max: float = _default('tau_growth_max')
+    max_residual: float = _default('max_residual')
     yaw_mode: str = _default('yaw_mode')
 
     def __post_init__(self):

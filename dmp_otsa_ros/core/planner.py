@@ -40,6 +40,7 @@ import numpy as np
 from .dmp import fit_forcing, moving_goal_tau_zdot
 from .frames import wrap_pi
 from .params import PlannerParams
+from .robust import LagCompensator, TransientError
 from .scaling import TemporalScaling
 from .trajectory import LandingTrajectory
 
@@ -52,6 +53,7 @@ class Outcome(str, Enum):
     RUNNING = 'running'
     DONE = 'done'          # the phase reached s_end
     CEILING = 'ceiling'    # tau or the duration crossed its ceiling: abort
+    OFF_TRACK = 'off_track'  # mode 'robust': the residual exceeded max_residual: abort
 
 
 @dataclass(frozen=True)
@@ -69,6 +71,7 @@ class PlannerStep:
     time: float               # since start (s): the integrated maneuver time
     outcome: Outcome
     integrated: float = 0.0   # s of this step's dt integrated (dt, or max_step if shorter)
+    residual: float = 0.0     # m, horizontal |y_s - y| after the step (vehicle to reference)
 
 
 def _vec3(name: str, value) -> list:
@@ -117,7 +120,15 @@ class LandingPlanner:
             raise ValueError('the demonstration starts and ends at the same point')
         self.scaling = TemporalScaling(self.tau_d, demo_distance, p.kappa_tau, p.k_c,
                                        p.alpha_e, p.tau_g_min, p.tau_g_max, p.rate_hz,
-                                       error_adaptation=p.mode == 'otsa')
+                                       error_adaptation=p.mode in ('otsa', 'robust'),
+                                       growth_max=(p.tau_growth_max if p.mode == 'robust'
+                                                   else math.inf))
+        # mode 'robust': the lag compensation and the transient error (core/robust.py)
+        self._lag = self._transient = None
+        if p.mode == 'robust':
+            self._lag = LagCompensator(p.lag_time, p.lag_gain, p.lag_max, p.lag_error_max)
+            self._transient = TransientError(p.transient_time)
+        self._offset = (0.0, 0.0)
         self._substep = 1.0 / p.rate_hz
         #: the longest time one step integrates (s): max_step, at least one period
         self.max_step = max(p.max_step, self._substep)
@@ -137,6 +148,10 @@ class LandingPlanner:
         self._y = list(self._y0)
         self._z = [0.0, 0.0, 0.0]
         self._v = [0.0, 0.0, 0.0]
+        self._offset = (0.0, 0.0)
+        if self._lag is not None:
+            self._lag.reset()
+            self._transient.reset()
         self._yaw0 = float(yaw)
         self.s = 1.0
         self.time = 0.0
@@ -154,8 +169,13 @@ class LandingPlanner:
 
     @property
     def reference(self) -> np.ndarray:
-        """The current position setpoint y (3,)."""
+        """The current DMP reference y (3,); the setpoint is y minus :attr:`lag`."""
         return np.array(self._y)
+
+    @property
+    def lag(self) -> np.ndarray:
+        """The lag compensation c (3,; z is 0): the setpoint is y - c (mode 'robust')."""
+        return np.array([self._offset[0], self._offset[1], 0.0])
 
     def step(self, dt: float, measured_position, goal, goal_velocity,
              goal_yaw: float | None = None) -> PlannerStep:
@@ -184,8 +204,16 @@ class LandingPlanner:
         n = max(1, math.ceil(dt / self._substep - 1e-9))
         h = dt / n
         s = self.s
+        lag, transient = self._lag, self._transient
+        # the residual at this measurement: vehicle minus the reference it was tracking
+        rx, ry = ys[0] - y[0], ys[1] - y[1]
         for _ in range(n):
-            err = math.hypot(ys[0] - y[0], ys[1] - y[1], ys[2] - y[2])
+            rx, ry, rz = ys[0] - y[0], ys[1] - y[1], ys[2] - y[2]
+            if transient is None:
+                err = math.hypot(rx, ry, rz)
+            else:                          # mode 'robust' (core/robust.py)
+                err = transient.update(h, rx, ry, rz)
+                lag.integrate(h, rx, ry)
             tau = self.scaling.update(h, distance, rate, err)
             f = self.forcing.at(s)
             for i in range(3):
@@ -205,10 +233,14 @@ class LandingPlanner:
                 self.outcome = Outcome.DONE
             elif tau > p.tau_max or self.time > p.duration_max:
                 self.outcome = Outcome.CEILING
+            elif lag is not None and math.hypot(rx, ry) > p.max_residual:
+                self.outcome = Outcome.OFF_TRACK
             self.running = self.outcome is Outcome.RUNNING
-        return PlannerStep(np.array(y), np.array(v), np.array(acc), self._yaw(goal_yaw), s,
+        cx, cy = self._offset = lag.offset(rx, ry) if lag is not None else (0.0, 0.0)
+        return PlannerStep(np.array([y[0] - cx, y[1] - cy, y[2]]), np.array(v),
+                           np.array(acc), self._yaw(goal_yaw), s,
                            tau, self.scaling.tau_g, self.scaling.error, self.time,
-                           self.outcome, dt)
+                           self.outcome, dt, math.hypot(rx, ry))
 
     def rollout(self, goal, goal_velocity, goal_yaw: float | None = None, step: float = 0.02,
                 max_points: int = 5000) -> tuple[np.ndarray, np.ndarray]:
@@ -231,9 +263,12 @@ class LandingPlanner:
         twin = copy.copy(self)
         twin.scaling = copy.copy(self.scaling)
         twin._y, twin._z, twin._v = list(self._y), list(self._z), list(self._v)
+        if self._lag is not None:
+            twin._lag, twin._transient = copy.deepcopy(self._lag), copy.deepcopy(self._transient)
         twin._substep = twin.max_step = float(step)    # one sub-step per step: no error
         yaw = self._yaw(goal_yaw)
-        positions, yaws = [list(self._y)], [yaw]
+        cx, cy = self._offset
+        positions, yaws = [[self._y[0] - cx, self._y[1] - cy, self._y[2]]], [yaw]
         t = 0.0
         while twin.outcome is Outcome.RUNNING and len(positions) < max_points:
             t += step

@@ -61,7 +61,7 @@ class TemporalScaling:
     """
 
     def __init__(self, tau_d, demo_distance, kappa_tau, k_c, alpha_e, distance_min,
-                 distance_max, rate_hz, error_adaptation=True):
+                 distance_max, rate_hz, error_adaptation=True, growth_max=math.inf):
         self.tau_per_metre = tau_d / demo_distance
         self.kappa_tau = kappa_tau
         self.k_c = k_c if error_adaptation else 0.0
@@ -69,6 +69,7 @@ class TemporalScaling:
         self.distance_min = distance_min
         self.distance_max = distance_max
         self.rate_hz = rate_hz
+        self.growth_max = growth_max
         self.tau = self.tau_g = self.error = 0.0
 
     def distance_tau(self, distance: float) -> float:
@@ -94,9 +95,11 @@ class TemporalScaling:
         e = self.error = low_pass_error(e_old, error_abs, self.alpha_e ** (dt * self.rate_hz))
         if not self.distance_min < distance < self.distance_max:
             distance_rate = 0.0
-        error_term = self.k_c * e * e
+        base = self.distance_tau(distance)
+        cap = (self.growth_max - 1.0) * base
+        error_term = min(self.k_c * e * e, cap)
         tau_g_rate = (self.tau_per_metre * distance_rate
-                      + (error_term - self.k_c * e_old * e_old) / dt)
-        tau_g = self.tau_g = self.distance_tau(distance) + error_term
+                      + (error_term - min(self.k_c * e_old * e_old, cap)) / dt)
+        tau_g = self.tau_g = base + error_term
         self.tau = tau_g + (self.tau + tau_g_rate * dt - tau_g) * math.exp(-self.kappa_tau * dt)
         return self.tau

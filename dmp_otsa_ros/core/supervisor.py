@@ -627,4 +627,7 @@ class Supervisor:
             self._abort(now, f'ceiling: tau = {out.tau:.2f} s (max '
                         f'{self.planner_params.tau_max:g}), duration {out.time:.2f} s (max '
                         f'{self.planner_params.duration_max:g})')
+        elif out.outcome is Outcome.OFF_TRACK:
+            self._abort(now, f'off track: the vehicle is {out.residual:.2f} m from the '
+                        f'reference (max_residual {self.planner_params.max_residual:g} m)')
         return out.s, out.tau

@@ -44,6 +44,7 @@ class RunOutcome(str, Enum):
 
     DONE = 'done'              # the phase reached s_end (then the vehicle set down)
     CEILING = 'ceiling'        # the planner's tau or duration ceiling: it aborted
+    OFF_TRACK = 'off_track'    # mode 'robust': the vehicle left its reference by max_residual
     ABORTED = 'aborted'        # any other abort; trigger timeout; limits.max_time
     TIMEOUT = 'timeout'        # the harness's wall-clock budget ran out (ROS graphs)
     UNFINISHED = 'unfinished'  # not over (yet)
@@ -100,6 +101,8 @@ def ended_outcome(state: str, supervisor=None):
         return RunOutcome.DONE, reason
     if supervisor is not None and supervisor.planner.outcome is PlannerOutcome.CEILING:
         return RunOutcome.CEILING, reason
+    if supervisor is not None and supervisor.planner.outcome is PlannerOutcome.OFF_TRACK:
+        return RunOutcome.OFF_TRACK, reason
     return RunOutcome.ABORTED, reason
 
 
