@@ -1,5 +1,5 @@
 """
-External disturbances: force impulses and the paper's wind model (numpy only).
+External disturbances: force impulses, a rope pull and the paper's wind (numpy only).
 
 Impulses are timed from the start of the landing maneuver (``t_rel``) and act
 only during it, as the paper's pushes do. A wind blows either from the maneuver
@@ -11,6 +11,10 @@ simulation time.
 * :class:`ImpulseForce` — a constant force for a duration, started when the DMP
   phase first falls to ``start_phase`` (Section IV-B: s = 0.2, IV-C: s = 0.05) or at
   ``start_time`` after the maneuver start.
+* :class:`Tether` — the demonstrator's rope of Section V-D/V-E: a spring-damper
+  rope to a hand off the pad, slack except during a 2 s pull that hauls in a
+  bounded length of it, with the tension capped by the pull force. It needs the
+  vehicle's position: :meth:`DisturbanceModel.force` takes it.
 * :class:`Wind` — Appendix A: eq. 28-29 give the wind velocity
 
       v_w(t) = (v_mag + A_v v_mag sin(2 pi t / T)) [cos phi, sin phi, 0]
@@ -30,30 +34,31 @@ import numpy as np
 from ..core.params import check_finite_vector, check_number
 from .quadrotor import GRAVITY
 
-__all__ = ['ImpulseForce', 'Wind', 'DisturbanceModel']
+__all__ = ['ImpulseForce', 'Tether', 'TETHER_MAX_STIFFNESS', 'Wind', 'DisturbanceModel']
+
+#: Stiffest rope (N/m) the 500 Hz physics step integrates well: on the 1.5 kg
+#: airframe sqrt(k/m) dt = 0.16 at 10 kN/m.
+TETHER_MAX_STIFFNESS = 1e4
 
 
-class ImpulseForce:
+class _Timed:
     """
-    A constant force ``force`` (N, ENU) lasting ``duration`` (s).
+    A disturbance acting for ``duration`` s once started (the impulse, the rope pull).
 
     Exactly one of ``start_phase`` (the first planner phase ``s <= start_phase``
     starts it) and ``start_time`` (s after the maneuver start) is given.
     """
 
-    kind = 'impulse'
     clock = 'maneuver'
 
-    def __init__(self, force, duration: float, start_phase: float | None = None,
-                 start_time: float | None = None):
-        self.force = tuple(check_finite_vector('impulse force', force))
-        self.duration = check_number('impulse duration', duration, 0.0, 1e4)
+    def __init__(self, duration: float, start_phase: float | None, start_time: float | None):
+        self.duration = check_number(f'{self.kind} duration', duration, 0.0, 1e4)
         if (start_phase is None) == (start_time is None):
-            raise ValueError('impulse: give exactly one of start_phase and start_time')
+            raise ValueError(f'{self.kind}: give exactly one of start_phase and start_time')
         if start_phase is not None:
-            check_number('impulse start_phase', start_phase, 0.0, 1.0)
+            check_number(f'{self.kind} start_phase', start_phase, 0.0, 1.0)
         if start_time is not None:
-            check_number('impulse start_time', start_time, 0.0, 1e4)
+            check_number(f'{self.kind} start_time', start_time, 0.0, 1e4)
         self.start_phase = start_phase
         self.start_time = start_time
         self.reset()
@@ -63,7 +68,7 @@ class ImpulseForce:
         self.started_at = self.start_time
 
     def update(self, t_rel: float, phase: float | None) -> None:
-        """Note the planner phase at ``t_rel``; starts a phase-triggered impulse."""
+        """Note the planner phase at ``t_rel``; starts a phase-triggered disturbance."""
         if self.started_at is None and phase is not None and phase <= self.start_phase:
             self.started_at = t_rel
 
@@ -73,11 +78,138 @@ class ImpulseForce:
             return None
         return self.started_at, self.started_at + self.duration
 
-    def force_at(self, t_rel: float, velocity=None) -> tuple[float, float, float]:
+    def active(self, t_rel: float) -> bool:
+        """Tell whether ``t_rel`` (s after the maneuver start) is inside the window."""
         t0 = self.started_at
-        if t0 is not None and t0 <= t_rel < t0 + self.duration:
-            return self.force
-        return (0.0, 0.0, 0.0)
+        return t0 is not None and t0 <= t_rel < t0 + self.duration
+
+
+class ImpulseForce(_Timed):
+    """
+    A constant force ``force`` (N, ENU) lasting ``duration`` (s).
+
+    Exactly one of ``start_phase`` (the first planner phase ``s <= start_phase``
+    starts it) and ``start_time`` (s after the maneuver start) is given.
+    """
+
+    kind = 'impulse'
+
+    def __init__(self, force, duration: float, start_phase: float | None = None,
+                 start_time: float | None = None):
+        self.force = tuple(check_finite_vector('impulse force', force))
+        super().__init__(duration, start_phase, start_time)
+
+    def force_at(self, t_rel: float, velocity=None) -> tuple[float, float, float]:
+        """Return the force (N) at ``t_rel``: ``force`` inside the window, else zero."""
+        return self.force if self.active(t_rel) else (0.0, 0.0, 0.0)
+
+
+class Tether(_Timed):
+    """
+    A rope from the vehicle to a demonstrator's hand at ``anchor``, pulled once.
+
+    Outside the pull window the demonstrator keeps the rope slack: no force. When
+    the window opens (at ``start_phase`` or ``start_time``, like an impulse) the rope
+    has ``slack`` m more than the vehicle-hand distance ``d0``; the demonstrator
+    hauls it in at ``haul_speed`` until ``haul_length`` m are in, then holds it, and
+    lets go at the end of the window. So the rope's length is
+
+        L(t) = d0 + slack - min(haul_speed (t - t0), haul_length)
+
+    With ``d`` the vehicle-hand distance, the stretch ``e = d - L`` and its rate
+    ``e' = d' - L'``, the tension is, when taut (``e > 0``),
+
+        T = max(0, min(k e, pull_force) + c e')
+
+    and zero when slack: the hand never pulls harder than ``pull_force`` with the
+    spring (the rope slips through it), the damper adds to that, and a rope never
+    pushes. The force is ``T`` along the rope, towards the hand.
+
+    Bound: the rope pulls only while ``d > L(t) >= d0 + slack - haul_length``, so it
+    draws the vehicle at most ``haul_length - slack`` closer to the hand (plus what
+    the vehicle coasts on), however hard the pull.
+
+    Parameters
+    ----------
+    anchor : (3,) sequence
+        The hand's position (m, ENU, world frame).
+    pull_force : float
+        Largest spring tension the demonstrator pulls with (N; paper: 15-25 N).
+    duration : float
+        Length of the pull window (s; paper: 2 s).
+    stiffness, damping : float
+        ``k`` (N/m) and ``c`` (N s/m) of the rope and the arm holding it.
+    slack : float
+        Rope beyond the vehicle-hand distance when the pull starts (m).
+    haul_speed : float
+        How fast the demonstrator hauls the rope in (m/s).
+    haul_length : float
+        How much rope the demonstrator hauls in at most (m), more than ``slack``.
+    start_phase, start_time : float, optional
+        When the pull starts, as for :class:`ImpulseForce`.
+
+    """
+
+    kind = 'tether'
+    needs_position = True
+
+    def __init__(self, anchor, pull_force: float, duration: float, stiffness: float,
+                 damping: float, slack: float, haul_speed: float, haul_length: float,
+                 start_phase: float | None = None, start_time: float | None = None):
+        self.anchor = tuple(check_finite_vector('tether anchor', anchor))
+        self.pull_force = check_number('tether pull_force', pull_force, 0.0, 1e4)
+        self.stiffness = check_number('tether stiffness', stiffness, 1e-3, TETHER_MAX_STIFFNESS)
+        self.damping = check_number('tether damping', damping, 0.0, 1e4)
+        self.slack = check_number('tether slack', slack, 0.0, 1e3)
+        self.haul_speed = check_number('tether haul_speed', haul_speed, 1e-3, 100.0)
+        self.haul_length = check_number('tether haul_length', haul_length, 0.0, 1e3)
+        if self.haul_length <= self.slack:
+            raise ValueError(f'parameter \'tether haul_length\' = {haul_length!r} is out of '
+                             f'range: allowed > slack = {slack!r} (else the rope never goes '
+                             'taut)')
+        super().__init__(duration, start_phase, start_time)
+
+    def reset(self) -> None:
+        """Forget a start (a new maneuver): the rope is slack again."""
+        super().reset()
+        self.start_distance = None     # d0, vehicle-hand distance at the window start (m)
+
+    def rope_length(self, t_rel: float) -> tuple[float, float] | None:
+        """Return (L, L') of the rope at ``t_rel`` (m, m/s), None while it is slack."""
+        if self.start_distance is None or not self.active(t_rel):
+            return None
+        hauled = self.haul_speed * (t_rel - self.started_at)
+        if hauled < self.haul_length:
+            return self.start_distance + self.slack - hauled, -self.haul_speed
+        return self.start_distance + self.slack - self.haul_length, 0.0
+
+    def tension(self, t_rel: float, velocity, position) -> float:
+        """Return the rope tension T (N, >= 0) on a vehicle at ``position``, ``velocity``."""
+        return self._pull(t_rel, velocity, position)[0]
+
+    def force_at(self, t_rel: float, velocity, position=None) -> tuple[float, float, float]:
+        """Return the rope's force (N, ENU) on a vehicle at ``position`` moving at ``velocity``."""
+        tension, (ux, uy, uz) = self._pull(t_rel, velocity, position)
+        return tension * ux, tension * uy, tension * uz
+
+    def _pull(self, t_rel, velocity, position):
+        if position is None:
+            raise ValueError('tether: force_at needs the vehicle position (position=None)')
+        if not self.active(t_rel):
+            return 0.0, (0.0, 0.0, 0.0)
+        rx, ry, rz = (self.anchor[i] - position[i] for i in range(3))
+        d = math.sqrt(rx * rx + ry * ry + rz * rz)
+        if self.start_distance is None:
+            self.start_distance = d
+        length, length_rate = self.rope_length(t_rel)
+        stretch = d - length
+        if stretch <= 0.0 or d <= 0.0:
+            return 0.0, (0.0, 0.0, 0.0)
+        u = (rx / d, ry / d, rz / d)              # unit vector vehicle -> hand
+        d_rate = -(velocity[0] * u[0] + velocity[1] * u[1] + velocity[2] * u[2])
+        spring = min(self.stiffness * stretch, self.pull_force)
+        tension = max(0.0, spring + self.damping * (d_rate - length_rate))
+        return tension, u
 
 
 class Wind:
@@ -167,7 +299,7 @@ class Wind:
 
 
 class DisturbanceModel:
-    """The sum of a list of disturbances (:class:`ImpulseForce`, :class:`Wind`)."""
+    """The sum of a list of disturbances (:class:`ImpulseForce`, :class:`Tether`, ...)."""
 
     def __init__(self, items=()):
         self.items = list(items)
@@ -181,13 +313,14 @@ class DisturbanceModel:
         for item in self.items:
             item.update(t_rel, phase)
 
-    def force(self, t_rel: float | None, velocity,
-              t_sim: float | None = None) -> tuple[float, float, float]:
+    def force(self, t_rel: float | None, velocity, t_sim: float | None = None,
+              position=None) -> tuple[float, float, float]:
         """
         Return the summed force in N (ENU) on a vehicle moving at ``velocity`` (m/s).
 
         ``t_rel`` is the time since the maneuver start (None before it), ``t_sim``
-        the simulation time (for winds on the simulation clock; default ``t_rel``).
+        the simulation time (for winds on the simulation clock; default ``t_rel``),
+        ``position`` the vehicle's (m, ENU), which a :class:`Tether` needs.
         """
         fx = fy = fz = 0.0
         for item in self.items:
@@ -197,14 +330,17 @@ class DisturbanceModel:
                 t = t_rel
             if t is None:
                 continue
-            a, b, c = item.force_at(t, velocity)
+            if getattr(item, 'needs_position', False):
+                a, b, c = item.force_at(t, velocity, position)
+            else:
+                a, b, c = item.force_at(t, velocity)
             fx += a
             fy += b
             fz += c
         return fx, fy, fz
 
     def windows(self) -> list[tuple[float, float]]:
-        """(start, end) of the impulses started so far (s after the maneuver start)."""
+        """(start, end) of the impulses and rope pulls started so far (s after the start)."""
         return [w for w in (item.window() for item in self.items) if w is not None]
 
     @property

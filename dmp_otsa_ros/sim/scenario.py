@@ -40,6 +40,20 @@ Format (every length in m, time in s, angle in rad unless the key says ``_deg``)
         # direction: random_horizontal # or a 3-vector
         duration: 3.0
         start_phase: 0.2               # or [low, high]; or start_time: (after start)
+      - type: tether                   # a rope pulled by a hand (Section V-D/V-E)
+        pull_force: [15.0, 25.0]       # N, largest spring tension of the pull
+        anchor_distance: [2.0, 3.0]    # m, hand's horizontal distance from anchor_around
+        anchor_direction_deg: [-180.0, 180.0]   # bearing from east (default: any)
+        anchor_height: 1.0             # m above the ground
+        anchor_around: pad_start       # or vehicle_start (their x, y)
+        # anchor: [2.0, 0.0, 1.0]      # or a fixed hand position relative to pad.start
+        duration: 2.0                  # s, the pull window
+        start_phase: [0.1, 0.8]        # or start_time: as for the impulse
+        stiffness: 1000.0              # N/m, rope and arm
+        damping: 10.0                  # N s/m
+        slack: 0.1                     # m of slack when the pull starts
+        haul_speed: 1.0                # m/s hauled in
+        haul_length: 0.4               # m hauled in at most (> slack)
       - type: wind                     # Appendix A, eq. 28-30
         force_ratio: 0.2               # F/mg; or speed: v_mag (m/s) or [low, high]
         direction: random              # or direction_deg: 45.0 (blowing towards)
@@ -70,7 +84,7 @@ import numpy as np
 import yaml
 
 from ..core.params import PLANNER_PARAM_SPECS, PlannerParams
-from .disturbances import DisturbanceModel, ImpulseForce, Wind
+from .disturbances import TETHER_MAX_STIFFNESS, DisturbanceModel, ImpulseForce, Tether, Wind
 from .pad import PAD_LENGTH, PAD_WIDTH, LandingPad, MeasurementNoise, PadPath, PadPoseSensor
 
 __all__ = ['ScenarioError', 'Trigger', 'Scenario', 'load_scenario', 'scenario_from_mapping',
@@ -147,6 +161,13 @@ def _draw(value, rng: np.random.Generator) -> float:
     if isinstance(value, tuple):
         return float(rng.uniform(value[0], value[1]))
     return float(value)
+
+
+def _draw_start(d: Mapping, rng: np.random.Generator) -> tuple:
+    """(start_phase, start_time) of a normalised impulse or tether entry, one drawn."""
+    if d['start_phase'] is not None:
+        return _draw(d['start_phase'], rng), None
+    return None, _draw(d['start_time'], rng)
 
 
 @dataclass(frozen=True)
@@ -242,12 +263,9 @@ class Scenario:
                         n = math.sqrt(sum(c * c for c in v))
                         u = tuple(c / n for c in v)
                     force = tuple(magnitude * c for c in u)
-                start_phase = start_time = None
-                if d['start_phase'] is not None:
-                    start_phase = _draw(d['start_phase'], rng)
-                else:
-                    start_time = _draw(d['start_time'], rng)
-                items.append(ImpulseForce(force, d['duration'], start_phase, start_time))
+                items.append(ImpulseForce(force, d['duration'], *_draw_start(d, rng)))
+            elif d['type'] == 'tether':
+                items.append(self._make_tether(d, rng))
             else:
                 if d['direction'] == 'random':
                     phi = float(rng.uniform(-math.pi, math.pi))
@@ -262,6 +280,22 @@ class Scenario:
                 else:
                     items.append(Wind(_draw(d['speed'], rng), phi, **kwargs))
         return DisturbanceModel(items)
+
+    def tether_anchor(self, d: Mapping, rng: np.random.Generator) -> tuple:
+        """Return the hand's position (m, ENU) of a tether entry ``d`` (draws: ``rng``)."""
+        if d['anchor'] is not None:
+            return tuple(self.pad_start[i] + d['anchor'][i] for i in range(3))
+        distance = _draw(d['anchor_distance'], rng)
+        bearing = math.radians(_draw(d['anchor_direction_deg'], rng))
+        x, y, _ = self.vehicle_start if d['anchor_around'] == 'vehicle_start' else self.pad_start
+        return (x + distance * math.cos(bearing), y + distance * math.sin(bearing),
+                d['anchor_height'])
+
+    def _make_tether(self, d: Mapping, rng: np.random.Generator) -> Tether:
+        pull_force = _draw(d['pull_force'], rng)
+        anchor = self.tether_anchor(d, rng)
+        return Tether(anchor, pull_force, d['duration'], d['stiffness'], d['damping'],
+                      d['slack'], d['haul_speed'], d['haul_length'], *_draw_start(d, rng))
 
     def make_sensor(self, pad: LandingPad, seed: int | None = None) -> PadPoseSensor:
         """Build a noisy pad-pose sensor for ``pad`` (seeded)."""
@@ -297,19 +331,77 @@ class Scenario:
 
 _IMPULSE_KEYS = ('type', 'force', 'magnitude', 'direction', 'duration', 'start_phase',
                  'start_time')
+_TETHER_KEYS = ('type', 'anchor', 'anchor_distance', 'anchor_direction_deg', 'anchor_height',
+                'anchor_around', 'pull_force', 'duration', 'stiffness', 'damping', 'slack',
+                'haul_speed', 'haul_length', 'start_phase', 'start_time')
 _WIND_KEYS = ('type', 'force_ratio', 'speed', 'direction', 'direction_deg', 'a_v',
               'a_phi_deg', 'period', 'c_f', 'clock', 'time_offset')
 
 
+def _start(r: _Reader, d: Mapping, path: str) -> dict:
+    """Read the start of an impulse or a pull: exactly one of start_phase, start_time."""
+    out = {'start_phase': None, 'start_time': None}
+    if ('start_phase' in d) == ('start_time' in d):
+        r.fail(path + '.start_phase', "exactly one of 'start_phase' and 'start_time'",
+               got=False)
+    if 'start_phase' in d:
+        out['start_phase'] = r.range_or_number(d['start_phase'], path + '.start_phase',
+                                               0.0, 1.0)
+    else:
+        out['start_time'] = r.range_or_number(d['start_time'], path + '.start_time',
+                                              0.0, 1e4)
+    return out
+
+
+def _tether(r: _Reader, value, path: str) -> dict:
+    """Read a 'type: tether' entry (see the module doc and :class:`Tether`)."""
+    d = r.mapping(value, path, ('type', 'pull_force'), _TETHER_KEYS)
+    p = path + '.'
+    out = {'type': 'tether', 'anchor': None, 'anchor_distance': None,
+           'pull_force': r.range_or_number(d['pull_force'], p + 'pull_force', 0.0, 1e3),
+           'duration': r.number(d.get('duration', 2.0), p + 'duration', 0.0, 1e4),
+           'stiffness': r.number(d.get('stiffness', 1000.0), p + 'stiffness', 1.0,
+                                 TETHER_MAX_STIFFNESS),
+           'damping': r.number(d.get('damping', 10.0), p + 'damping', 0.0, 1e3),
+           'slack': r.number(d.get('slack', 0.1), p + 'slack', 0.0, 100.0),
+           'haul_speed': r.number(d.get('haul_speed', 1.0), p + 'haul_speed', 0.01, 10.0),
+           'haul_length': r.number(d.get('haul_length', 0.4), p + 'haul_length', 0.0, 100.0),
+           'anchor_direction_deg': None, 'anchor_height': None, 'anchor_around': None}
+    if out['haul_length'] <= out['slack']:
+        r.fail(p + 'haul_length', f'more than slack = {out["slack"]:g} m (else the rope never '
+               'goes taut)', d.get('haul_length', 0.4))
+    drawn = ('anchor_distance', 'anchor_direction_deg', 'anchor_height', 'anchor_around')
+    if 'anchor' in d:
+        extra = [k for k in drawn if k in d]
+        if extra:
+            r.fail(p + extra[0], "no value with 'anchor' (give either 'anchor' or "
+                   "'anchor_distance')", got=False)
+        out['anchor'] = r.vec3(d['anchor'], p + 'anchor')
+    else:
+        if 'anchor_distance' not in d:
+            r.fail(p + 'anchor', "a hand position [x, y, z] relative to the pad's start (m), "
+                   "or 'anchor_distance'", got=False)
+        out['anchor_distance'] = r.range_or_number(d['anchor_distance'], p + 'anchor_distance',
+                                                   0.1, 100.0)
+        out['anchor_direction_deg'] = r.range_or_number(
+            d.get('anchor_direction_deg', [-180.0, 180.0]), p + 'anchor_direction_deg',
+            -360.0, 360.0)
+        out['anchor_height'] = r.number(d.get('anchor_height', 1.0), p + 'anchor_height',
+                                        0.0, 100.0)
+        out['anchor_around'] = r.text(d.get('anchor_around', 'pad_start'), p + 'anchor_around',
+                                      ('pad_start', 'vehicle_start'))
+    out.update(_start(r, d, path))
+    return out
+
+
 def _disturbance(r: _Reader, value, path: str) -> dict:
     if not isinstance(value, Mapping) or 'type' not in value:
-        r.fail(path, "a mapping with 'type: impulse' or 'type: wind'", value)
-    kind = r.text(value['type'], path + '.type', ('impulse', 'wind'))
+        r.fail(path, "a mapping with 'type: impulse', 'type: tether' or 'type: wind'", value)
+    kind = r.text(value['type'], path + '.type', ('impulse', 'tether', 'wind'))
     if kind == 'impulse':
         d = r.mapping(value, path, ('type', 'duration'), _IMPULSE_KEYS)
         out = {'type': 'impulse', 'force': None, 'magnitude': None, 'direction': None,
-               'duration': r.number(d['duration'], path + '.duration', 0.0, 1e4),
-               'start_phase': None, 'start_time': None}
+               'duration': r.number(d['duration'], path + '.duration', 0.0, 1e4)}
         if 'force' in d:
             if 'magnitude' in d or 'direction' in d:
                 r.fail(path + '.force', "either 'force' or 'magnitude' with 'direction'",
@@ -330,16 +422,10 @@ def _disturbance(r: _Reader, value, path: str) -> dict:
                 if not any(v):
                     r.fail(path + '.direction', 'a non-zero vector', direction)
                 out['direction'] = v
-        if ('start_phase' in d) == ('start_time' in d):
-            r.fail(path + '.start_phase', "exactly one of 'start_phase' and 'start_time'",
-                   got=False)
-        if 'start_phase' in d:
-            out['start_phase'] = r.range_or_number(d['start_phase'], path + '.start_phase',
-                                                   0.0, 1.0)
-        else:
-            out['start_time'] = r.range_or_number(d['start_time'], path + '.start_time',
-                                                  0.0, 1e4)
+        out.update(_start(r, d, path))
         return out
+    if kind == 'tether':
+        return _tether(r, value, path)
     d = r.mapping(value, path, ('type',), _WIND_KEYS)
     out = {'type': 'wind', 'force_ratio': None, 'speed': None,
            'a_v': r.number(d.get('a_v', 0.1), path + '.a_v', 0.0, 10.0),

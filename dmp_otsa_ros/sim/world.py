@@ -135,7 +135,7 @@ class SimWorld:
             self.set_setpoint(*setpoint)
         q = self.quad
         t0 = self.maneuver_start_time
-        force = self.disturbances.force(None if t0 is None else q.time - t0, q._v, q.time)
+        force = self.disturbances.force(None if t0 is None else q.time - t0, q._v, q.time, q._p)
         self.external_force = force
         ctl = self.controller
         lx, ly, thr = ctl.update(dt, q._p, q._v, q._a[2], q.cos_tilt)

@@ -75,7 +75,7 @@ WIND_UPDATE_PERIOD = 1.0   # s between SIM_WIND_SPD / SIM_WIND_DIR updates (eq. 
 
 
 def check_scenario(sc: Scenario) -> None:
-    """Raise ValueError when the SITL cannot fly ``sc`` (moving/raised pad, pad trigger)."""
+    """Raise ValueError when the SITL cannot fly ``sc`` (moving/raised pad, trigger, rope)."""
     if sc.pad_segments and any(any(abs(c) > 0.0 for c in v) for _, v in sc.pad_segments):
         raise ValueError(f'scenario {sc.name}: its pad moves; the SITL\'s ground does not, so '
                          'a touchdown on a moving pad cannot be flown there (use --autopilot '
@@ -86,6 +86,10 @@ def check_scenario(sc: Scenario) -> None:
     if sc.trigger.type not in ('immediate', 'time'):
         raise ValueError(f'scenario {sc.name}: trigger {sc.trigger.type!r} needs a moving pad; '
                          "the SITL flies 'immediate' and 'time' triggers")
+    if any(d['type'] == 'tether' for d in sc.disturbances):
+        raise ValueError(f'scenario {sc.name}: its rope (type: tether) pulls with a force that '
+                         "depends on the vehicle's position at every physics step; the SITL's "
+                         'SIM_SHOVE pushes cannot fly it (use --autopilot sim)')
 
 
 class PadPublisher(Node):

@@ -14,7 +14,7 @@ import pytest
 from dmp_otsa_ros.sim.loop import ABORT_SETTLE, RunOutcome
 from dmp_otsa_ros.sim.pad import MeasurementNoise
 from dmp_otsa_ros.sim.runner import run_scenario
-from dmp_otsa_ros.sim.scenario import load_scenario, scenario_dir
+from dmp_otsa_ros.sim.scenario import load_scenario, scenario_dir, scenario_from_mapping
 
 
 def _load(stem):
@@ -37,7 +37,15 @@ def test_the_horizontal_trigger_is_the_supervisors_radius():
 
 
 def test_the_planner_ceiling_is_the_ceiling_outcome_and_the_vehicle_is_held():
-    sc = _load('vd_pull')                               # a 2 s pull OTSA cannot outwait
+    # vd_pull with its former stand-in: a constant 20 N for 2 s, beyond the 8.5 N the
+    # 30 deg tilt limit resists, drags the vehicle away: OTSA's tau hits its ceiling
+    sc = _load('vd_pull')
+    push = scenario_from_mapping({'name': 'x', 'description': 'y',
+                                  'vehicle': {'start': list(sc.vehicle_start)},
+                                  'pad': {'start': list(sc.pad_start)},
+                                  'disturbances': [{'type': 'impulse', 'force': [20.0, 0, 0],
+                                                    'duration': 2.0, 'start_phase': 0.5}]})
+    sc = dataclasses.replace(sc, disturbances=push.disturbances)
     r = run_scenario(sc, 'otsa', sc.seed, record=False)
     assert r.outcome is RunOutcome.CEILING and r.outcome == 'ceiling'
     assert r.reason.startswith('ceiling: tau = ') and r.max_tau_s > 60.0

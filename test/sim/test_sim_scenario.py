@@ -56,7 +56,9 @@ def test_paper_values_in_the_files():
 
 
 def test_random_draws_follow_the_seed():
-    sc = load_scenario(os.path.join(scenario_dir(), 'vd_pull.yaml'))
+    sc = scenario_from_mapping({**_good(), 'disturbances': [
+        {'type': 'impulse', 'magnitude': [15.0, 25.0], 'direction': 'random_horizontal',
+         'duration': 2.0, 'start_phase': [0.1, 0.8]}]})
     a = sc.make_disturbances(7).items[0]
     b = sc.make_disturbances(7).items[0]
     c = sc.make_disturbances(8).items[0]
@@ -85,7 +87,7 @@ def _good():
     (lambda d: d.update(disturbances=[{'type': 'wind', 'force_ratio': -1}]),
      'disturbances[0].force_ratio', 'in [0, 10]'),
     (lambda d: d.update(disturbances=[{'type': 'gust'}]), 'disturbances[0].type',
-     "one of 'impulse', 'wind'"),
+     "one of 'impulse', 'tether', 'wind'"),
     (lambda d: d.update(runs=0), 'runs', 'an integer in [1, 1000]'),
     (lambda d: d.update(sweep={'field': 'wind.force_ratio', 'values': [0.2]}), 'sweep.field',
      "'type: wind'"),

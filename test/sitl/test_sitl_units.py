@@ -105,8 +105,8 @@ def test_wind_direction_is_the_bearing_it_comes_from(towards_deg, from_bearing):
 def test_sitl_flies_stationary_ground_pads_only():
     check_scenario(load_scenario(resolve_scenario('ivb_impulse')))
     check_scenario(load_scenario(resolve_scenario('vd_wind')))
-    for name in ('ivc_moving_goal', 've_moving'):
-        with pytest.raises(ValueError, match='moves|trigger'):
+    for name in ('ivc_moving_goal', 've_moving', 'vd_pull'):
+        with pytest.raises(ValueError, match='moves|trigger|rope'):
             check_scenario(load_scenario(resolve_scenario(name)))
 
 
