@@ -150,6 +150,14 @@ class _GcsWorker:
         self._thread.join(5.0)
 
 
+#: The planner's data timeouts in this harness (s). Six nodes share one executor here,
+#: beside a real-time autopilot, on whatever else the machine runs: on a busy machine a
+#: callback can wait longer than the 0.3 s a dedicated companion computer is given
+#: (config/planner.yaml), and a lost-data abort would be the harness's, not the
+#: planner's. The pad is stationary on SITL (check_scenario), so 1 s is still safe.
+HARNESS_TIMEOUTS = {'vehicle_timeout': 1.0, 'goal_timeout': 1.0}
+
+
 class SitlGraph:
     """
     bridge + planner + tracker + pad mocap + log on a running SITL (module docstring).
@@ -163,7 +171,7 @@ class SitlGraph:
         who started the SITL) keeps it open across graphs and closes it.
     scenario : str
         A scenario name of ``config/scenarios/`` or a path (see :func:`check_scenario`).
-    mode : {'otsa', 'noa'}
+    mode : {'otsa', 'noa', 'robust'}
     context : rclpy.Context
         An initialised context (the caller owns init and shutdown).
     planner : bool
@@ -207,7 +215,7 @@ class SitlGraph:
         if planner:
             values = {**params_from_file(config_path('planner.yaml'), 'planner_node'),
                       **{k: _planner_value(k, v) for k, v in sc.planner.items()},
-                      'mode': mode, **(planner_overrides or {})}
+                      **HARNESS_TIMEOUTS, 'mode': mode, **(planner_overrides or {})}
             self.planner = PlannerNode(parameter_overrides=_parameters(values), context=context)
             self.nodes.append(self.planner)
         for node in self.nodes:

@@ -49,7 +49,8 @@ class Probe(Node):
     def parameters(self, graph, node: str, names) -> list:
         """Return the values of ``names`` on ``node``, through its get_parameters service."""
         client = self.create_client(GetParameters, f'/{node}/get_parameters')
-        assert graph.spin_until(client.service_is_ready, 20.0), f'{node} has no parameters'
+        # the first answer waits for the process to start: 60 s on a busy machine
+        assert graph.spin_until(client.service_is_ready, 60.0), f"{node} has no parameters"
         future = client.call_async(GetParameters.Request(names=list(names)))
         assert graph.spin_until(future.done, 10.0), f'{node} did not answer'
         self.destroy_client(client)

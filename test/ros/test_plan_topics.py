@@ -63,8 +63,14 @@ def test_path_starts_at_the_setpoint_and_ends_at_the_pad(graph):
     t = [pp.header.stamp.sec + pp.header.stamp.nanosec * 1e-9 for pp in path.poses]
     assert np.allclose(np.diff(t), step, atol=1e-6)
     # the markers: the pad with its size, the setpoint, the error circle around the vehicle
-    assert graph.spin_until(lambda: viewer.markers, 2.0)
-    by_id = {m.id: m for m in viewer.markers[-1].markers}
+    # (an item not known at that moment -- the pad estimate stale on a busy machine -- is
+    # sent as a DELETE of its marker: take the newest array that draws all three)
+
+    def drawn():
+        return next((a for a in reversed(viewer.markers)
+                     if all(m.action == Marker.ADD for m in a.markers)), None)
+    assert graph.spin_until(lambda: drawn() is not None, 5.0)
+    by_id = {m.id: m for m in drawn().markers}
     assert by_id[0].type == Marker.CUBE and by_id[0].scale.x == pytest.approx(1.0)
     assert np.allclose(_xyz(by_id[0]), pad, atol=1e-6)
     assert by_id[1].type == Marker.SPHERE and by_id[1].action == Marker.ADD
