@@ -222,8 +222,10 @@ class Bridge:
     def _on_transition(self, old: GateState, new: GateState, event: GateEvent, reason: str):
         if new is GateState.FORWARDING:
             self.forwarder.last_forward_time = self.now     # the watchdog starts now
-        level = 'error' if new is GateState.INTERRUPTED else \
-            'warn' if new is GateState.HOLDING else 'info'
+        # the end of the bridge's own procedure (on_done land) is expected: info; any other
+        # interruption (a pilot, a disarm, a lost link) and a hold are worth a warning
+        level = 'info' if event is GateEvent.PROCEDURE_END else \
+            'warn' if new in (GateState.INTERRUPTED, GateState.HOLDING) else 'info'
         self.event(level, f'setpoint gate {old.value} -> {new.value} ({event.value}): {reason}')
 
     def _check_vehicle(self, reason: str | None = None):
