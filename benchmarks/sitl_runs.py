@@ -1,7 +1,7 @@
 """
-Fly a scenario on ArduPilot SITL several times with OTSA and NOA; print the figures.
+Fly a scenario on ArduPilot SITL several times with each planner mode; print the figures.
 
-    python benchmarks/sitl_runs.py [--scenario ivb_impulse] [--runs 3] [--modes otsa noa]
+    python benchmarks/sitl_runs.py [--scenario ivb_impulse] [--runs 3] [--modes otsa noa robust]
 
 One SITL process (``$ARDUPILOT_SITL``, else ``arducopter`` on PATH), its EKF settled
 once; every run takes off from the ground, flies the maneuver, lands with
@@ -20,12 +20,15 @@ import statistics
 import sys
 import time
 
+from dmp_otsa_ros.core.params import PLANNER_PARAM_SPECS
+
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument('--scenario', default='ivb_impulse')
     p.add_argument('--runs', type=int, default=3)
-    p.add_argument('--modes', nargs='+', default=['otsa', 'noa'], choices=['otsa', 'noa'])
+    p.add_argument('--modes', nargs='+', default=['otsa', 'noa'],
+                   choices=list(PLANNER_PARAM_SPECS['mode'].choices))
     p.add_argument('--yaw-deg', type=float, default=None,
                    help='heading of the start (deg, ENU, from east); default: the take-off '
                    "heading (the SITL's home heading)")

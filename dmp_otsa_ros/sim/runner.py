@@ -110,7 +110,7 @@ class _Recorder:
         self.enabled = enabled
         self.rows = {k: [] for k in ('t', 'position', 'velocity', 'sp_position', 'sp_velocity',
                                      's', 'tau', 'tau_g', 'error', 'pad', 'pad_velocity',
-                                     'force', 'planning')}
+                                     'force', 'planning', 'reference', 'lag')}
 
     def add(self, t, world, planner, planning):
         if not self.enabled:
@@ -129,6 +129,9 @@ class _Recorder:
         r['pad_velocity'].append(world.pad_velocity().tolist())
         r['force'].append(list(world.external_force))
         r['planning'].append(planning)
+        r['reference'].append(planner.reference.tolist() if planner.outcome is not None
+                              else [math.nan] * 3)
+        r['lag'].append(planner.lag.tolist())
 
     def arrays(self) -> dict:
         if not self.enabled:
