@@ -6,7 +6,9 @@
 # the vehicle hovers in it for 10 s (its integrators settle) before the landing
 # starts. The phase of the wind's 30 s oscillation at that moment is not given
 # either; each run draws it (time_offset), as it draws the mean direction. One
-# seed gives OTSA and NOA the same wind.
+# seed gives OTSA and NOA the same wind. Drawn per seed (reproduce_paper flies 20
+# seeds a level): the mean direction and the oscillation phase. The paper's
+# simulation gave the planner the true goal: no measurement block, the true pad.
 name: ivb_wind_sweep
 description: >-
   Stationary goal [-2, 2, 0] from a hover at [0, 0, 2] in wind whose mean force on

@@ -1,6 +1,10 @@
 # Simulated stand-in for Section V-E, Fig. 10: the TurtleBot pad driven by joystick
 # in a straight line at up to 0.2 m/s; the vehicle hovers at [1.5, 1.0, 2.0] and
 # starts the landing when the pad is within 1.5 m (horizontally).
+# Drawn per seed (reproduce_paper flies 20 seeds): the pad-pose noise and dropouts
+# of the measurement block; with it, reproduce_paper flies the planner on the goal
+# tracker's estimate (run_scenario(..., tracker=True)), as in the ROS graph. The
+# joystick-like pad path is the same in every run.
 name: ve_moving
 description: >-
   Pad from [-1.5, 1.0, 0] along +x in joystick-like pieces (0.1, 0.2, 0.15, 0.2 m/s);

@@ -47,9 +47,12 @@ def test_ivb_push_window_and_series(ivb):
     (start, end), = r.windows
     assert end - start == pytest.approx(3.0)
     i = int(np.searchsorted(s['t'], start))
-    # pushed from the tick after the first s <= 0.2: the phase reaches the airframe
-    # after that tick's step (as planner/phase does in the lock-stepped graph)
-    assert s['s'][i - 1] <= 0.2 < s['s'][i - 2]
+    # pushed from the tick after the first s <= the drawn start phase (0.2 +- 0.02):
+    # the phase reaches the airframe after that tick's step (as planner/phase does in
+    # the lock-stepped graph)
+    phase = reproduce_paper.push_phase(_load('ivb_impulse'), r.seed)
+    assert 0.18 <= phase <= 0.22
+    assert s['s'][i - 1] <= phase < s['s'][i - 2]
     inside = (s['t'] > start + 0.02) & (s['t'] < end - 0.02)
     assert np.allclose(s['force'][inside], [-1.0, 1.0, 0.0])
 
@@ -142,7 +145,7 @@ def test_reproduce_paper_quick_json(tmp_path, capsys):
     assert captured.err.count('/') >= summary['landings']     # progress on stderr
     names = sorted(os.listdir(out))
     for png in ('fig3_ivb_impulse.png', 'fig4_wind_sweep.png', 'fig5_ivc_otsa.png',
-                'fig6_ivc_noa.png'):
+                'fig6_ivc_noa.png', 'fig_error_distributions.png'):
         assert png in names and (out / png).stat().st_size > 10000
     assert json.loads((out / 'results.json').read_text())['landings'] == summary['landings']
 

@@ -33,7 +33,11 @@ def test_paper_values_in_the_files():
     assert ivb.vehicle_start == (0.0, 0.0, 2.0) and ivb.pad_start == (-2.0, 2.0, 0.0)
     (push,) = ivb.make_disturbances().items
     assert isinstance(push, ImpulseForce)
-    assert push.force == (-1.0, 1.0, 0.0) and push.duration == 3.0 and push.start_phase == 0.2
+    assert push.force == (-1.0, 1.0, 0.0) and push.duration == 3.0
+    # the paper's s = 0.2 is the centre of the per-seed timing jitter
+    low, high = ivb.disturbances[0]['start_phase']
+    assert (low + high) / 2 == pytest.approx(0.2) and high - low == pytest.approx(0.04)
+    assert low <= push.start_phase <= high
     ivc = load_scenario(os.path.join(d, 'ivc_moving_goal.yaml'))
     pad = ivc.make_pad()
     assert tuple(pad.position(0.0)) == (-1.0, -3.0, 0.0)
