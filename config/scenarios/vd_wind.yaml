@@ -4,10 +4,10 @@
 # given; each run draws one (seeded), and the phase of the 30 s oscillation. The
 # vehicle hovers 10 s in the wind before the landing starts, as in front of a fan.
 # Drawn per seed (reproduce_paper flies 20 seeds): wind speed, mean direction and
-# oscillation phase, and the pad-pose noise and dropouts of the measurement block
-# (the OptiTrack of Section V-C at 100 Hz: 2 mm, 0.005 rad, 1 % of the samples
-# start a 0.1 s dropout); with the block, reproduce_paper flies the planner on the
-# goal tracker's estimate (run_scenario(..., tracker=True)), as in the ROS graph.
+# oscillation phase. No measurement block: the pad is stationary and the
+# OptiTrack's millimetre noise is small beside the centimetres of wind error, so
+# the planner gets the true pad (the goal tracker would cost 3-4 times the CPU of
+# a run; the moving pads fly with it).
 name: vd_wind
 description: >-
   Stationary goal [0, 1.05, 0] from a hover at [0, 0, 2] in a 1.8 - 2.3 m/s wind
@@ -30,11 +30,5 @@ disturbances:
     direction: random
     clock: simulation
     time_offset: [0.0, 30.0]
-measurement:                       # pad sensor noise, drawn per seed
-  rate_hz: 100.0
-  position_std: 0.002
-  yaw_std: 0.005
-  dropout_probability: 0.01
-  dropout_duration: 0.1
 runs: 3
 seed: 200

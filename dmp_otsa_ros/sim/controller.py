@@ -167,6 +167,7 @@ class PositionController:
         self.target_velocity = [0.0, 0.0, 0.0]
         self.target_acceleration = [0.0, 0.0, 0.0]
         self.target_yaw = None
+        self._alphas = (None, ())      # (dt, filter coefficients at dt): a cache
         self.reset()
 
     def reset(self) -> None:
@@ -234,12 +235,11 @@ class PositionController:
             cx = cy = 0.0
         vtx, vty = cx + tv[0], cy + tv[1]
         efx, efy = self._efxy
+        a_e, a_d, a_vz, a_az = self._filter_alphas(dt)
         if fresh:
             efx, efy = vtx - vx, vty - vy
             dx = dy = 0.0
         else:
-            a_e = _alpha(dt, gn.vel_xy_filt_hz)
-            a_d = _alpha(dt, gn.vel_xy_filt_d_hz)
             nfx = efx + ((vtx - vx) - efx) * a_e
             nfy = efy + ((vty - vy) - efy) * a_e
             dx = self._dxy[0] + ((nfx - efx) / dt - self._dxy[0]) * a_d
@@ -275,13 +275,13 @@ class PositionController:
         if fresh:
             self._efz = vtz - vz
         else:
-            self._efz += ((vtz - vz) - self._efz) * _alpha(dt, gn.vel_z_filt_hz)
+            self._efz += ((vtz - vz) - self._efz) * a_vz
         az = gn.vel_z_p * self._efz + ta[2]
         ea_raw = az - accel_z
         if fresh:
             self._eaz = ea_raw
         else:
-            self._eaz += (ea_raw - self._eaz) * _alpha(dt, gn.acc_z_filt_hz)
+            self._eaz += (ea_raw - self._eaz) * a_az
         ea = self._eaz * 100.0                 # cm/s^2, ArduPilot's PID units
         limited = self._thr_upper or self._thr_lower
         if not limited or (self._iz > 0.0 > ea) or (self._iz < 0.0 < ea):
@@ -297,7 +297,20 @@ class PositionController:
         self.accel_target = [ax, ay, az]
         self.throttle = thr
         # Guided mode propagates the setpoint with its own velocity and acceleration
-        for i in range(3):
-            tp[i] += (tv[i] + 0.5 * ta[i] * dt) * dt
-            tv[i] += ta[i] * dt
+        tp[0] += (tv[0] + 0.5 * ta[0] * dt) * dt
+        tp[1] += (tv[1] + 0.5 * ta[1] * dt) * dt
+        tp[2] += (tv[2] + 0.5 * ta[2] * dt) * dt
+        tv[0] += ta[0] * dt
+        tv[1] += ta[1] * dt
+        tv[2] += ta[2] * dt
         return ax / self._g, ay / self._g, thr
+
+    def _filter_alphas(self, dt: float) -> tuple:
+        """Return the low-pass coefficients at ``dt``: velocity xy error, D, z, accel z."""
+        cached_dt, alphas = self._alphas
+        if dt != cached_dt:
+            gn = self.gains
+            alphas = (_alpha(dt, gn.vel_xy_filt_hz), _alpha(dt, gn.vel_xy_filt_d_hz),
+                      _alpha(dt, gn.vel_z_filt_hz), _alpha(dt, gn.acc_z_filt_hz))
+            self._alphas = (dt, alphas)
+        return alphas

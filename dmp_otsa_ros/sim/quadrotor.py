@@ -90,14 +90,16 @@ class QuadrotorParams:
         return math.tan(math.radians(self.angle_max_deg))
 
 
-def _check_step_args(dt, lean, throttle, force):
-    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and 0.0 < dt <= 0.1):
+def _check_step_args(dt, qx, qy, throttle, fx, fy, fz):
+    isfinite = math.isfinite
+    if not (isinstance(dt, (int, float)) and isfinite(dt) and 0.0 < dt <= 0.1):
         raise ValueError(f'dt = {dt!r} s is out of range: allowed (0, 0.1]')
-    if not all(math.isfinite(v) for v in (lean[0], lean[1], throttle)):
-        raise ValueError(f'command lean = {lean!r}, throttle = {throttle!r} is invalid: '
+    if not (isfinite(qx) and isfinite(qy) and isfinite(throttle)):
+        raise ValueError(f'command lean = {(qx, qy)!r}, throttle = {throttle!r} is invalid: '
                          'expected finite numbers')
-    if not all(math.isfinite(v) for v in force):
-        raise ValueError(f'external_force = {force!r} N is invalid: expected 3 finite numbers')
+    if not (isfinite(fx) and isfinite(fy) and isfinite(fz)):
+        raise ValueError(f'external_force = {(fx, fy, fz)!r} N is invalid: expected 3 finite '
+                         'numbers')
 
 
 class Quadrotor:
@@ -141,6 +143,7 @@ class Quadrotor:
         self._g = p.gravity
         self._lean_max = p.lean_max
         self._thrust_max = p.thrust_max
+        self._gains_dt = (None, 0.0, 0.0)  # (dt, lean gain, thrust gain at dt): a cache
         self._top = max(0.0, pad.height) if pad is not None else 0.0   # highest surface (m)
         h = self.surface_height(self._p[0], self._p[1], 0.0)
         if self._p[2] < h - 1e-9:
@@ -215,10 +218,9 @@ class Quadrotor:
         throttle = float(throttle)
         fx, fy, fz = (float(external_force[0]), float(external_force[1]),
                       float(external_force[2]))
-        _check_step_args(dt, (qx_c, qy_c), throttle, (fx, fy, fz))
-        p = self.params
+        _check_step_args(dt, qx_c, qy_c, throttle, fx, fy, fz)
         t_new = self.time + dt
-        k_att = 1.0 - math.exp(-dt / p.tau_attitude)
+        k_att, k_thr = self._response_gains(dt)
         if yaw_cmd is not None and math.isfinite(yaw_cmd):
             self.yaw = wrap_pi(self.yaw + wrap_pi(yaw_cmd - self.yaw) * k_att)
         if self.landed:
@@ -233,25 +235,41 @@ class Quadrotor:
         q[0] += (qx_c - q[0]) * k_att
         q[1] += (qy_c - q[1]) * k_att
         t_cmd = min(max(throttle, 0.0), 1.0) * self._thrust_max
-        self.thrust += (t_cmd - self.thrust) * (1.0 - math.exp(-dt / p.tau_thrust))
+        self.thrust += (t_cmd - self.thrust) * k_thr
         # thrust along n(q), gravity, the external force
         m = self._mass
         c = self.thrust / math.sqrt(1.0 + q[0] * q[0] + q[1] * q[1]) / m
         a = self._a
-        a[0] = c * q[0] + fx / m
-        a[1] = c * q[1] + fy / m
-        a[2] = c + fz / m - self._g
+        ax = a[0] = c * q[0] + fx / m
+        ay = a[1] = c * q[1] + fy / m
+        az = a[2] = c + fz / m - self._g
         pos, vel = self._p, self._v
-        for i in range(3):
-            v_old = vel[i]
-            vel[i] = v_old + a[i] * dt
-            pos[i] += 0.5 * (v_old + vel[i]) * dt   # exact for a constant acceleration
+        # exact for a constant acceleration: x += (v_old + v_new) / 2 dt
+        v_old = vel[0]
+        vel[0] = v_old + ax * dt
+        pos[0] += 0.5 * (v_old + vel[0]) * dt
+        v_old = vel[1]
+        vel[1] = v_old + ay * dt
+        pos[1] += 0.5 * (v_old + vel[1]) * dt
+        v_old = vel[2]
+        vel[2] = v_old + az * dt
+        pos[2] += 0.5 * (v_old + vel[2]) * dt
         self.time = t_new
         if pos[2] <= self._top:   # only then can a surface be reached
             h = self.surface_height(pos[0], pos[1], t_new)
             if pos[2] <= h:
                 pos[2] = h
                 self._touch_down()
+
+    def _response_gains(self, dt: float) -> tuple[float, float]:
+        """Return the lean and thrust responses' gains over ``dt`` (1 - exp(-dt / tau))."""
+        cached, k_att, k_thr = self._gains_dt
+        if dt != cached:
+            p = self.params
+            k_att = 1.0 - math.exp(-dt / p.tau_attitude)
+            k_thr = 1.0 - math.exp(-dt / p.tau_thrust)
+            self._gains_dt = (dt, k_att, k_thr)
+        return k_att, k_thr
 
     def _touch_down(self) -> None:
         t = self.time
