@@ -27,6 +27,7 @@ import math
 import multiprocessing
 import os
 import sys
+import textwrap
 import time
 
 import numpy as np
@@ -398,12 +399,12 @@ def _table(rows, modes) -> str:
     return '\n'.join(out)
 
 
-TABLE_NOTE = (
+TABLE_NOTE = textwrap.fill(
     'landed: runs that touched down on the pad. median, p90 (linear interpolation), worst '
     '(max), mean ± std (cm): over ALL runs of the row; "errors from": how many runs count '
     'with their touchdown error (td) and how many with their end-of-maneuver error (end: '
     'the end-of-maneuver rows, and runs without a touchdown, e.g. a ceiling abort); none: '
-    'never started, left out. ceiling = the planner aborted as tau exceeded tau_max.')
+    'never started, left out. ceiling = the planner aborted as tau exceeded tau_max.', 99)
 
 
 def main(argv=None) -> int:
@@ -430,8 +431,10 @@ def main(argv=None) -> int:
     sim_time = run_wall = run_cpu = 0.0
     slowest = math.inf
     by_row = [{mode: [] for mode in modes} for _ in plan]
+    cpu_of = {}
     for (_, row, sc, mode, seed, record, _), (r, cpu) in zip(tasks, flown):
         by_row[row][mode].append(r)
+        cpu_of[id(r)] = cpu
         sim_time += r.sim_time_s
         run_wall += r.wall_time_s
         run_cpu += cpu
@@ -452,6 +455,7 @@ def main(argv=None) -> int:
                 m = r.metrics()
                 m['experiment'] = stem
                 m['level'] = level
+                m['cpu_time_s'] = round(cpu_of[id(r)], 4)
                 all_runs.append(m)
         rows.append(row)
 
