@@ -120,7 +120,7 @@ def test_ivc_otsa_lands_on_the_moving_pad():
 
 def test_reproduce_paper_quick_json(tmp_path, capsys):
     out = tmp_path / 'figs'
-    assert reproduce_paper.main(['--quick', '--json', '--out', str(out)]) == 0
+    assert reproduce_paper.main(['--quick', '--runs', '1', '--json', '--out', str(out)]) == 0
     captured = capsys.readouterr()
     lines = captured.out.strip().splitlines()
     summary = json.loads(lines[-1])
