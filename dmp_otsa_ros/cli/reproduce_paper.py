@@ -115,6 +115,14 @@ def _positive(text: str) -> int:
     return value
 
 
+def cpu_count() -> int:
+    """Return how many CPUs this process may run on (its affinity set, else the count)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog='reproduce_paper',
@@ -137,8 +145,8 @@ def _parser() -> argparse.ArgumentParser:
                    help='comma-separated planner modes to fly (default: all, now '
                         + ','.join(available_modes()) + ')')
     p.add_argument('--jobs', type=_positive, default=None,
-                   help='landings flown in parallel processes (default: the CPU count, '
-                        f'{os.cpu_count()} here)')
+                   help='landings flown in parallel processes (default: the CPUs this '
+                        f'process may use, {cpu_count()} here)')
     p.add_argument('--no-figures', action='store_true', help='skip the PNG figures')
     p.add_argument('--scenario-dir', default=None,
                    help='where the scenario YAML files are (default: config/scenarios)')
@@ -412,7 +420,7 @@ def main(argv=None) -> int:
     wall0 = time.perf_counter()
     cpu0 = time.process_time()
     modes = args.modes or available_modes()
-    jobs = args.jobs or os.cpu_count() or 1
+    jobs = args.jobs or cpu_count()
     try:
         directory = args.scenario_dir or scenario_dir()
         plan = build_plan(directory, args.quick, args.runs)
