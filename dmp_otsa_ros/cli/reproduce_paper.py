@@ -557,7 +557,7 @@ def _figures(out: str, keep: dict, rows, modes) -> list:
     # Fig. 3: IV-B impulse, every method
     fig3 = [m for m in modes if ('ivb_impulse', m) in keep]
     if fig3:
-        phase = keep[('ivb_impulse', fig3[0])][1]
+        first, phase = keep[('ivb_impulse', fig3[0])]
         fig = plt.figure(figsize=(12, 8.5))
         ax = fig.add_subplot(2, 2, 1, projection='3d')
         for mode in fig3:
@@ -598,7 +598,7 @@ def _figures(out: str, keep: dict, rows, modes) -> list:
             ax.set_title(title)
             ax.legend(fontsize=8)
         fig.suptitle('IV-B stationary goal, F = [-1, 1, 0] N for 3 s from s = '
-                     f'{_phase_text(phase, 0.2)} (cf. paper Fig. 3)')
+                     f'{_phase_text(phase, 0.2, first.seed)} (cf. paper Fig. 3)')
         fig.tight_layout()
         save(fig, 'fig3_ivb_impulse.png')
 
@@ -694,7 +694,7 @@ def _figures(out: str, keep: dict, rows, modes) -> list:
         _shade(ax, r)
         ax.set_title('(c) phase and temporal scaling')
         fig.suptitle(f'IV-C moving goal, {mode_name(mode)}: F = [2, 0, 0] N for 2 s from '
-                     f's = {_phase_text(phase, 0.05)} (cf. paper Fig. {number})')
+                     f's = {_phase_text(phase, 0.05, r.seed)} (cf. paper Fig. {number})')
         fig.tight_layout()
         save(fig, name)
 
@@ -703,10 +703,10 @@ def _figures(out: str, keep: dict, rows, modes) -> list:
     return written
 
 
-def _phase_text(phase, paper: float) -> str:
+def _phase_text(phase, paper: float, seed: int) -> str:
     if phase is None or abs(phase - paper) < 5e-4:
         return f'{paper:g}'
-    return f'{phase:.3f} (paper {paper:g}; drawn per seed)'
+    return f"{phase:.3f} (seed {seed}'s draw; paper {paper:g})"
 
 
 def _distribution_figure(plt, rows, modes):
