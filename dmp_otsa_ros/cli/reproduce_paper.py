@@ -323,12 +323,32 @@ def error_distribution(values) -> dict:
             'std_cm': float(np.std(v))}
 
 
+#: The planner's own outcomes that the run outcome already names.
+_PLAIN_PLANNER_OUTCOMES = ('', 'running', 'done', 'ceiling')
+
+
+def outcome_name(result) -> str:
+    """
+    Return the outcome a run is counted under in the table.
+
+    The run's :class:`~dmp_otsa_ros.sim.loop.RunOutcome` (done, ceiling, aborted,
+    timeout), except that an abort the planner itself names with an outcome of its
+    own (one a new planner mode may add) is counted under the planner's name.
+    """
+    name = result.outcome.value
+    planner = getattr(result, 'planner_outcome', '')
+    if name == 'aborted' and planner not in _PLAIN_PLANNER_OUTCOMES:
+        return planner
+    return name
+
+
 def _stats(results, metric: str) -> dict:
     """Summary of one method's runs of one row."""
     n = len(results)
     outcomes = {}
     for r in results:
-        outcomes[r.outcome.value] = outcomes.get(r.outcome.value, 0) + 1
+        name = outcome_name(r)
+        outcomes[name] = outcomes.get(name, 0) + 1
     errors, sources = [], {}
     for r in results:
         value, source = run_error_cm(r, metric)
@@ -345,7 +365,7 @@ def _stats(results, metric: str) -> dict:
         'median_cm': dist['median_cm'], 'p90_cm': dist['p90_cm'],
         'worst_cm': dist['worst_cm'], 'mean_cm': dist['mean_cm'], 'std_cm': dist['std_cm'],
         'errors_cm': [None if not math.isfinite(e) else round(e, 3) for e in errors],
-        'run_outcomes': [r.outcome.value for r in results],
+        'run_outcomes': [outcome_name(r) for r in results],
         'error_sources': sources,
         'done_mean_cm': done_dist['mean_cm'], 'done_std_cm': done_dist['std_cm'],
         'touchdown_mean_cm': float(np.mean(td)) if td else None,

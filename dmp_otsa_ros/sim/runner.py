@@ -76,6 +76,7 @@ class RunResult:
     wind: list = field(default_factory=list)      # (v_mag m/s, phi_mean rad, F/mg)
     pad: tuple = ()                               # (length m, width m, yaw rad)
     series: dict = field(default_factory=dict)
+    planner_outcome: str = ''                     # the planner's own outcome at the end
 
     @property
     def speedup(self) -> float:
@@ -100,6 +101,7 @@ class RunResult:
             'max_tau_s': num(self.max_tau_s), 'wait_s': num(self.wait_s),
             'sim_time_s': num(self.sim_time_s), 'wall_time_s': num(self.wall_time_s),
             'windows': [[num(a), num(b)] for a, b in self.windows],
+            'planner_outcome': self.planner_outcome,
         }
 
 
@@ -272,4 +274,5 @@ def run_scenario(scenario, mode: str = 'otsa', seed: int | None = None, *,
         figures['duration_s'] or 0.0, num(figures['max_tracking_error_m']),
         num(figures['max_tau_s']), t_start if t_start is not None else world.time, world.time,
         _time.perf_counter() - wall0, world.disturbances.windows(), winds,
-        (world.pad.length, world.pad.width, world.pad.yaw), rec.arrays())
+        (world.pad.length, world.pad.width, world.pad.yaw), rec.arrays(),
+        str(getattr(sup.planner.outcome, 'value', sup.planner.outcome)))

@@ -66,6 +66,18 @@ def test_row_stats_keep_the_runs_that_did_not_land():
     assert 'end-of-maneuver error' in rp.TABLE_NOTE
 
 
+def test_a_planner_named_abort_is_counted_under_its_name():
+    named = _run('aborted', 150.0)
+    named.planner_outcome = 'retries_exhausted'         # e.g. a new mode's own outcome
+    plain = _run('aborted', 120.0)
+    plain.planner_outcome = 'running'                    # a trigger timeout, say
+    ceiling = _run('ceiling', 250.0)
+    ceiling.planner_outcome = 'ceiling'
+    st = rp._stats([named, plain, ceiling], 'final')
+    assert st['outcomes'] == {'retries_exhausted': 1, 'aborted': 1, 'ceiling': 1}
+    assert st['run_outcomes'] == ['retries_exhausted', 'aborted', 'ceiling']
+
+
 def test_every_mode_of_the_spec_is_flown_and_named(monkeypatch):
     assert rp.available_modes() == ('noa', 'otsa') or 'robust' in rp.available_modes()
     spec = PLANNER_PARAM_SPECS['mode']
