@@ -643,6 +643,7 @@ def _figures(out: str, keep: dict, rows, modes) -> list:
                                      textcoords='offset points', xytext=(0, 12 + 12 * k),
                                      fontsize=7, color=mode_colour(mode), ha='center')
         axes[0].set_yscale('symlog', linthresh=10.0)
+        axes[0].set_ylim(bottom=0.0)      # the 'not done' notes sit at 0
         axes[0].set_xlabel('F/mg')
         axes[0].set_ylabel('error at touchdown (cm), mean ± std')
         axes[0].set_title('(a) accuracy (runs that finished)')
