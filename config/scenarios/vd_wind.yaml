@@ -3,6 +3,11 @@
 # vehicle at rest with about 0.2 - 0.23 of its weight. The fan's direction is not
 # given; each run draws one (seeded), and the phase of the 30 s oscillation. The
 # vehicle hovers 10 s in the wind before the landing starts, as in front of a fan.
+# Drawn per seed (reproduce_paper flies 20 seeds): wind speed, mean direction and
+# oscillation phase. No measurement block: the pad is stationary and the
+# OptiTrack's millimetre noise is small beside the centimetres of wind error, so
+# the planner gets the true pad (the goal tracker would cost 3-4 times the CPU of
+# a run; the moving pads fly with it).
 name: vd_wind
 description: >-
   Stationary goal [0, 1.05, 0] from a hover at [0, 0, 2] in a 1.8 - 2.3 m/s wind
