@@ -51,6 +51,7 @@ EXPERIMENTS = (
     ('vd_pull', 'V-D pull stand-in (Fig. 9)', 'final', {'noa': 42.05, 'otsa': 1.66}),
     ('ve_moving', 'V-E moving pad (Fig. 10)', 'landed', {'otsa': 'lands'}),
     ('ve_moving_pull', 'V-E moving pad + pull (Fig. 1)', 'landed', {'otsa': 'lands'}),
+    ('steady_wind', 'steady 3 m/s wind (beyond the paper)', 'touchdown', {}),
 )
 #: Seeds per row (scenario, or wind level of the sweep) by default, and with --quick.
 DEFAULT_RUNS = 20
@@ -371,7 +372,15 @@ def _stats(results, metric: str) -> dict:
         'touchdown_mean_cm': float(np.mean(td)) if td else None,
         'duration_mean_s': float(np.mean([r.duration_s for r in results])),
         'max_tau_s': float(max(r.max_tau_s for r in results)),
+        'longest_x_nominal': _longest(results),
     }
+
+
+def _longest(results):
+    """Return the longest maneuver of ``results`` over its nominal duration (None if none)."""
+    ratios = [r.duration_s / r.nominal_s for r in results
+              if math.isfinite(r.nominal_s) and r.nominal_s > 0.0]
+    return float(max(ratios)) if ratios else None
 
 
 def _num(value, digits: int = 1) -> str:
@@ -400,12 +409,12 @@ def _metric_text(metric: str, level) -> str:
     if metric == 'landed':
         return 'touchdown err (cm)'
     if metric == 'touchdown':
-        return f'F/mg={level:g}: touchdown err (cm)'
+        return 'touchdown err (cm)' if level is None else f'F/mg={level:g}: touchdown err (cm)'
     return 'end-of-maneuver err (cm)'
 
 
 TABLE_HEAD = ('experiment', 'metric', 'method', 'paper', 'landed', 'median', 'p90', 'worst',
-              'mean ± std', 'outcomes', 'errors from')
+              'mean ± std', 'longest', 'outcomes', 'errors from')
 
 
 def _table(rows, modes) -> str:
@@ -418,6 +427,8 @@ def _table(rows, modes) -> str:
                          mode_name(mode), r['paper'].get(mode, '-'),
                          f"{st['landed_on_pad']}/{st['runs']}", _num(st['median_cm']),
                          _num(st['p90_cm']), _num(st['worst_cm']), mean,
+                         '-' if st['longest_x_nominal'] is None else
+                         f"{st['longest_x_nominal']:.2f}x",
                          _outcome_text(st['outcomes']), _sources_text(st['error_sources'])))
     widths = [max(len(str(x[i])) for x in [TABLE_HEAD] + body) for i in range(len(TABLE_HEAD))]
     line = '  '.join('-' * w for w in widths)
@@ -432,7 +443,9 @@ TABLE_NOTE = textwrap.fill(
     '(max), mean ± std (cm): over ALL runs of the row; "errors from": how many runs count '
     'with their touchdown error (td) and how many with their end-of-maneuver error (end: '
     'the end-of-maneuver rows, and runs without a touchdown, e.g. a ceiling abort); none: '
-    'never started, left out. ceiling = the planner aborted as tau exceeded tau_max.', 99)
+    'never started, left out. longest: the longest maneuver of the row over its nominal '
+    'duration (tau at the start). ceiling = the planner aborted as tau exceeded tau_max; '
+    'off_track = DMP-OTSA-R aborted as the vehicle left its reference by max_residual.', 99)
 
 
 def main(argv=None) -> int:

@@ -150,10 +150,14 @@ class Verdict:
 
 def _cv_matrices(dt: float, q: float, dim: int):
     """F and Q (continuous white-noise acceleration) of a ``dim``-axis CV model."""
-    eye = np.eye(dim)
-    f = np.block([[eye, dt * eye], [np.zeros((dim, dim)), eye]])
-    qm = q * np.block([[dt ** 3 / 3.0 * eye, dt ** 2 / 2.0 * eye],
-                       [dt ** 2 / 2.0 * eye, dt * eye]])
+    n = 2 * dim
+    f = np.eye(n)
+    qm = np.zeros((n, n))
+    for i in range(dim):     # filled in place: np.block costs more than the filter here
+        f[i, dim + i] = dt
+        qm[i, i] = q * (dt ** 3 / 3.0)
+        qm[i, dim + i] = qm[dim + i, i] = q * (dt ** 2 / 2.0)
+        qm[dim + i, dim + i] = q * dt
     return f, qm
 
 

@@ -77,6 +77,7 @@ class RunResult:
     pad: tuple = ()                               # (length m, width m, yaw rad)
     series: dict = field(default_factory=dict)
     planner_outcome: str = ''                     # the planner's own outcome at the end
+    nominal_s: float = math.nan      # the maneuver's duration without error, from its start
 
     @property
     def speedup(self) -> float:
@@ -101,7 +102,7 @@ class RunResult:
             'max_tau_s': num(self.max_tau_s), 'wait_s': num(self.wait_s),
             'sim_time_s': num(self.sim_time_s), 'wall_time_s': num(self.wall_time_s),
             'windows': [[num(a), num(b)] for a, b in self.windows],
-            'planner_outcome': self.planner_outcome,
+            'planner_outcome': self.planner_outcome, 'nominal_s': num(self.nominal_s),
         }
 
 
@@ -222,6 +223,7 @@ def run_scenario(scenario, mode: str = 'otsa', seed: int | None = None, *,
     state = None
     applied = None                   # the last setpoint dynamics_node would have taken
     t_start = None                   # world time of the maneuver start
+    nominal = math.nan               # the maneuver's duration without error (s)
     k = 0
     while rules.outcome is None:
         now = k * dt
@@ -235,6 +237,8 @@ def run_scenario(scenario, mode: str = 'otsa', seed: int | None = None, *,
                 world.cancel_land()
                 world.start_maneuver()
                 t_start = world.time
+                # tau at the start; s = exp(-alpha_x t / tau) reaches s_end at this t
+                nominal = sup.planner.tau * math.log(1.0 / params.s_end) / params.alpha_x
             elif tick.state is State.DONE and applied is not None:
                 world.land(applied.position, applied.yaw)
         c = tick.command
@@ -278,4 +282,4 @@ def run_scenario(scenario, mode: str = 'otsa', seed: int | None = None, *,
         num(figures['max_tau_s']), t_start if t_start is not None else world.time, world.time,
         _time.perf_counter() - wall0, world.disturbances.windows(), winds,
         (world.pad.length, world.pad.width, world.pad.yaw), rec.arrays(),
-        str(getattr(sup.planner.outcome, 'value', sup.planner.outcome)))
+        str(getattr(sup.planner.outcome, 'value', sup.planner.outcome)), nominal)

@@ -150,12 +150,17 @@ class _GcsWorker:
         self._thread.join(5.0)
 
 
-#: The planner's data timeouts in this harness (s). Six nodes share one executor here,
-#: beside a real-time autopilot, on whatever else the machine runs: on a busy machine a
-#: callback can wait longer than the 0.3 s a dedicated companion computer is given
-#: (config/planner.yaml), and a lost-data abort would be the harness's, not the
-#: planner's. The pad is stationary on SITL (check_scenario), so 1 s is still safe.
+#: The planner's data timeouts and the bridge's setpoint watchdog in this harness (s).
+#: Six nodes share one executor here, beside a real-time autopilot, on whatever else
+#: the machine runs: on a busy machine a callback can wait longer than the 0.3 s a
+#: dedicated companion computer is given (config/planner.yaml, config/bridge.yaml),
+#: and a lost-data abort or a watchdog hold would be the harness's, not the planner's
+#: (docs/sitl.md, "Known problems": 2 of 34 flights saw a 0.58 s gap in the forwarded
+#: setpoints while the bridge ticked on). The pad is stationary on SITL
+#: (check_scenario), so 1 s is still safe; the watchdog still holds a vehicle whose
+#: planner died (test_planner_killed_mid_maneuver_the_watchdog_stops_the_vehicle).
 HARNESS_TIMEOUTS = {'vehicle_timeout': 1.0, 'goal_timeout': 1.0}
+HARNESS_SETPOINT_TIMEOUT = 1.0
 
 
 class SitlGraph:
@@ -201,6 +206,7 @@ class SitlGraph:
                   'takeoff_height': float(sc.vehicle_start[2])}
         if on_done is not None:
             bridge['on_done'] = on_done
+        bridge['setpoint_timeout'] = HARNESS_SETPOINT_TIMEOUT
         bridge.update(bridge_overrides or {})
         self.bridge = MavlinkBridgeNode(parameter_overrides=_parameters(bridge),
                                         context=context)

@@ -23,10 +23,18 @@ def _load(stem):
     return load_scenario(os.path.join(scenario_dir(), stem + '.yaml'))
 
 
-def _run(outcome, final_cm, touchdown_cm=math.nan, landed=False):
+def _run(outcome, final_cm, touchdown_cm=math.nan, landed=False, duration=10.0, nominal=8.0):
     return SimpleNamespace(outcome=RunOutcome(outcome), final_error_m=final_cm / 100.0,
                            touchdown_error_m=touchdown_cm / 100.0, landed=landed,
-                           duration_s=10.0, max_tau_s=12.0)
+                           duration_s=duration, max_tau_s=12.0, nominal_s=nominal)
+
+
+def test_longest_maneuver_over_its_nominal_duration():
+    runs = [_run('done', 1.0, duration=10.0, nominal=8.0),
+            _run('done', 1.0, duration=20.0, nominal=8.0),
+            _run('done', 1.0, duration=5.0, nominal=math.nan)]     # never started: left out
+    assert rp._stats(runs, 'final')['longest_x_nominal'] == pytest.approx(2.5)
+    assert rp._stats(runs[2:], 'final')['longest_x_nominal'] is None
 
 
 def test_error_distribution_of_known_values():
