@@ -7,8 +7,9 @@ Prints figures and the issue's targets; asserts nothing.
 Three processes on the system clock (real time, as on the companion computer):
 
 * ``planner``: planner_node, its timer callback (``PlannerNode._tick``), its
-  odometry callback and its setpoint publisher wrapped from here -- planner_node
-  itself is not edited -- to time every tick;
+  odometry handlers (run inside the tick since the odometry is taken there) and
+  its setpoint publisher wrapped from here -- planner_node itself is not edited --
+  to time every tick;
 * ``sim``: dynamics_node + goal_tracker_node + a driver that starts a maneuver
   whenever the planner waits and, 1 s after each DONE, resets the world and
   starts again, so the planner lands all the time;
@@ -87,7 +88,9 @@ def role_planner(args) -> dict:
     ticks = []
     latencies = []      # ns, odometry stamp -> end of the first tick that used it
     odom = {'stamp': None, 'used': True}
-    inputs = {'vehicle/odometry': [], 'goal/odometry': []}   # (start mono ns, thread CPU ns)
+    # (start mono ns, thread CPU ns, 1 if inside a tick else 0)
+    inputs = {'vehicle/odometry': [], 'goal/odometry': []}
+    in_tick = [0]
     cls = planner_node.PlannerNode
     tick, on_vehicle, on_goal = cls._tick, cls._on_vehicle, cls._on_goal
 
@@ -96,7 +99,9 @@ def role_planner(args) -> dict:
         before = self.supervisor.planner.time
         published = self._published = []
         clock_ns = self.get_clock().now().nanoseconds     # what tick() reads next
+        in_tick[0] = 1
         tick(self)
+        in_tick[0] = 0
         t1 = time.monotonic_ns()
         if published and not odom['used']:
             latencies.append(published[0] - odom['stamp'])
@@ -104,17 +109,17 @@ def role_planner(args) -> dict:
         ticks.append((t0, t1 - t0, self.supervisor.state.value, before,
                       self.supervisor.planner.time, time.thread_time_ns() - c0, clock_ns))
 
-    def stamped_vehicle(self, msg):
+    def stamped_vehicle(self, msg, *rest):
         t0, c0 = time.monotonic_ns(), time.thread_time_ns()
-        on_vehicle(self, msg)
+        on_vehicle(self, msg, *rest)
         odom['stamp'] = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         odom['used'] = False
-        inputs['vehicle/odometry'].append((t0, time.thread_time_ns() - c0))
+        inputs['vehicle/odometry'].append((t0, time.thread_time_ns() - c0, in_tick[0]))
 
-    def timed_goal(self, msg):
+    def timed_goal(self, msg, *rest):
         t0, c0 = time.monotonic_ns(), time.thread_time_ns()
-        on_goal(self, msg)
-        inputs['goal/odometry'].append((t0, time.thread_time_ns() - c0))
+        on_goal(self, msg, *rest)
+        inputs['goal/odometry'].append((t0, time.thread_time_ns() - c0, in_tick[0]))
 
     cls._tick, cls._on_vehicle, cls._on_goal = timed_tick, stamped_vehicle, timed_goal
     rclpy.init()
@@ -265,8 +270,10 @@ def timer_figures(ticks, begin_ns: int, end_ns: int) -> dict:
     return out
 
 
-def _input_cpu(rows, begin_ns, end_ns) -> float:
-    return float(sum(c for t, c in rows if begin_ns <= t <= end_ns) / 1e9)
+def _input_cpu(rows, begin_ns, end_ns, nested: int) -> float:
+    """CPU s of the odometry handlers in the window, inside ticks (nested 1) or not (0)."""
+    return float(sum(row[1] for row in rows if begin_ns <= row[0] <= end_ns
+                     and (row[2] if len(row) > 2 else 0) == nested) / 1e9)
 
 
 def _machine() -> str:
@@ -344,13 +351,18 @@ def report(results: dict, seconds: float, load0: str, load1: str, executor: str)
               f'|DMP dt - gap| median {np.median(miss):.0f} us, max {np.max(miss):.0f} us; '
               f'worst gap {1e3 * gaps[worst, 0]:.1f} ms -> DMP dt {1e3 * gaps[worst, 1]:.1f} ms')
     window = results['window']
-    shares = {name: _input_cpu(rows, *window) / seconds * 100.0
-              for name, rows in results['planner'].get('inputs', {}).items()}
+    inputs = results['planner'].get('inputs', {})
+    shares = {name: _input_cpu(rows, *window, 0) / seconds * 100.0
+              for name, rows in inputs.items()}
+    inside = {name: _input_cpu(rows, *window, 1) / seconds * 100.0
+              for name, rows in inputs.items()}
     tick_share = p['cpu_sum_s'] / seconds * 100.0
     rest = cpu.get('planner', float('nan')) - tick_share - sum(shares.values())
     parts = ' + '.join(f'{k} callbacks {v:.1f} %' for k, v in shares.items())
+    held = ', '.join(f'{k} {v:.1f} %' for k, v in inside.items())
     print(f"  planner process CPU {cpu.get('planner', float('nan')):.1f} % = timer callbacks "
-          f'{tick_share:.1f} % + {parts} + executor, DDS and the rest {rest:.1f} %')
+          f'{tick_share:.1f} % (odometry taken in the tick: {held}) + {parts} + executor, DDS '
+          f'and the rest {rest:.1f} %')
     print(f"  sim process (dynamics_node + goal_tracker_node): {cpu.get('sim', float('nan')):.1f}"
           ' % of one core')
     verdicts = {

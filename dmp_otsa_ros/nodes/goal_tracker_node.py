@@ -47,12 +47,11 @@ def _config(values: dict):
     return TrackerParams.from_mapping(values), {s.name: values[s.name] for s in NODE_SPECS}
 
 
-def _block(a3: np.ndarray, zz: float) -> np.ndarray:
-    """6x6 covariance: (3, 3) linear block, 0 for roll and pitch, ``zz`` for the z rotation."""
-    cov = np.zeros((6, 6))
-    cov[:3, :3] = a3
-    cov[5, 5] = zz
-    return cov
+def _block(a3: np.ndarray, zz: float, out: np.ndarray) -> np.ndarray:
+    """Fill the 6x6 ``out``: (3, 3) linear block, 0 for roll and pitch, ``zz`` for z rotation."""
+    out[:3, :3] = a3
+    out[5, 5] = zz
+    return out
 
 
 class GoalTrackerNode(Node):
@@ -68,6 +67,8 @@ class GoalTrackerNode(Node):
         self.refused = 0          # poses refused before the filter (wrong frame, bad numbers)
         self._warned = {}         # reason -> (time of the last warning, poses since), >= 1 s
         self._publishing = False
+        self._msg = None          # the goal/odometry message, filled again every publish
+        self._pose_cov, self._twist_cov = np.zeros((6, 6)), np.zeros((6, 6))
         self._timer = self.create_timer(1.0 / self._cfg['publish_rate_hz'], self._publish)
         diagnostics = TrackerDiagnostics(self.tracker)
         attach_diagnostics(self, lambda now: diagnostics.statuses(now, self.refused))
@@ -118,12 +119,14 @@ class GoalTrackerNode(Node):
         if not self._publishing:
             self.get_logger().info('goal/odometry publishing: the pad is tracked')
             self._publishing = True
-        self._pub.publish(odometry_to_msg(
-            now.to_msg() if now_s >= est.stamp else est.stamp, est.position,
+        self._msg = odometry_to_msg(
+            now if now_s >= est.stamp else est.stamp, est.position,
             yaw_to_quat_xyzw(est.yaw), est.velocity, (0.0, 0.0, est.yaw_rate),
-            pose_covariance=_block(est.position_cov, est.yaw_var),
-            twist_covariance=_block(est.velocity_cov, est.yaw_rate_var),
-            frame_id=self._cfg['frame_id'], child_frame_id=self._cfg['child_frame_id']))
+            pose_covariance=_block(est.position_cov, est.yaw_var, self._pose_cov),
+            twist_covariance=_block(est.velocity_cov, est.yaw_rate_var, self._twist_cov),
+            frame_id=self._cfg['frame_id'], child_frame_id=self._cfg['child_frame_id'],
+            out=self._msg)
+        self._pub.publish(self._msg)
 
     def _on_params(self, config, changed: set) -> None:
         self.tracker.params, cfg = config

@@ -65,6 +65,7 @@ class MavlinkBridgeNode(Node):
                                       on_change=self._on_params)
         cfg = self._params.value
         self._pub_odom = self.create_publisher(Odometry, 'vehicle/odometry', qos.SENSOR_QOS)
+        self._odom = None            # the vehicle/odometry message, filled again each time
         self._pub_status = {topic: self.create_publisher(kind, topic, qos.STATE_PUB_QOS)
                             for topic, kind in STATUS_TOPICS.items()}
         self._pub_event = self.create_publisher(String, EVENT_TOPIC, EVENT_QOS)
@@ -113,9 +114,11 @@ class MavlinkBridgeNode(Node):
     def _publish_odometry(self, sample) -> None:
         cfg = self.bridge.config
         try:
-            self._pub_odom.publish(odometry_to_msg(
+            self._odom = odometry_to_msg(
                 sample.stamp, sample.position, sample.orientation, sample.velocity,
-                sample.angular_body, frame_id=cfg.map_frame, child_frame_id=cfg.base_frame))
+                sample.angular_body, frame_id=cfg.map_frame, child_frame_id=cfg.base_frame,
+                out=self._odom)
+            self._pub_odom.publish(self._odom)
         except ValueError as exc:
             self.get_logger().warning(f'vehicle/odometry not published: {exc}',
                                       throttle_duration_sec=1.0)

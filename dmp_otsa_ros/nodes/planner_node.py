@@ -7,9 +7,10 @@ DONE, ABORTED), the triggers, the aborts and the holds are those of
 :class:`dmp_otsa_ros.core.supervisor.Supervisor` (read its module docstring).
 
 Topics (QoS from :mod:`dmp_otsa_ros.ros.qos`)
-    in:  ``vehicle/odometry``, ``goal/odometry`` (nav_msgs/Odometry, SENSOR_QOS),
-         ``vehicle/mode`` (std_msgs/String), ``vehicle/guided`` (std_msgs/Bool), both
-         STATE_SUB_QOS and optional (mavlink_bridge_node publishes them)
+    in:  ``vehicle/odometry``, ``goal/odometry`` (nav_msgs/Odometry, best effort,
+         POLLED_SENSOR_QOS), ``vehicle/mode`` (std_msgs/String), ``vehicle/guided``
+         (std_msgs/Bool), both STATE_SUB_QOS and optional (mavlink_bridge_node
+         publishes them)
     out: ``planner/setpoint`` (MultiDOFJointTrajectory, SETPOINT_QOS) every tick in
          LANDING, DONE and ABORTED-with-hold, never while ``vehicle/guided`` is false
          (no ``vehicle/guided`` publisher: never gated); ``planner/state`` (String,
@@ -22,6 +23,14 @@ Parameters: every planner parameter of docs/interface.md (PLANNER_PARAM_SPECS) a
 supervisor's (SUPERVISOR_PARAM_SPECS), with descriptors and ranges; an
 out-of-range value is refused at start-up (ValueError naming it) and at runtime;
 accepted changes while LANDING are deferred to the next maneuver (logged).
+
+Odometry is read when the planner needs it, not per message: the two odometry
+subscriptions are :class:`~dmp_otsa_ros.ros.polled.PolledSubscription` s that wake
+no executor. Every tick, and every start, abort, ``vehicle/mode`` and
+``vehicle/guided`` callback, first hands the supervisor each message queued since
+the last time, oldest first, with its arrival time (the middleware's reception
+time on the system clock): the same checks, in the same order, as a callback per
+message, about 150 fewer wake-ups a second.
 
 Failure: an exception in the tick (or, under :func:`~dmp_otsa_ros.ros.spin.run_node`,
 in any callback) stops the setpoints for good, publishes ABORTED and refuses
@@ -49,6 +58,7 @@ from dmp_otsa_ros.ros.convert import (float64_msg, odometry_state_from_msg, setp
 from dmp_otsa_ros.ros.diagnostics import attach_diagnostics
 from dmp_otsa_ros.ros.parameters import NodeParameters
 from dmp_otsa_ros.ros.plan_publisher import PlanPublisher
+from dmp_otsa_ros.ros.polled import PolledSubscription
 from dmp_otsa_ros.ros.spin import run_node
 
 SPECS = tuple(PLANNER_PARAM_SPECS.values()) + tuple(SUPERVISOR_PARAM_SPECS.values()) + \
@@ -73,8 +83,11 @@ class PlannerNode(Node):
         self._pub_state = self.create_publisher(String, 'planner/state', qos.STATE_PUB_QOS)
         self._pub_phase = self.create_publisher(Float64, 'planner/phase', qos.TELEMETRY_QOS)
         self._pub_tau = self.create_publisher(Float64, 'planner/tau', qos.TELEMETRY_QOS)
-        self.create_subscription(Odometry, 'vehicle/odometry', self._on_vehicle, qos.SENSOR_QOS)
-        self.create_subscription(Odometry, 'goal/odometry', self._on_goal, qos.SENSOR_QOS)
+        self._odometry_in = (
+            (PolledSubscription(self, Odometry, 'vehicle/odometry', qos.POLLED_SENSOR_QOS),
+             self._on_vehicle),
+            (PolledSubscription(self, Odometry, 'goal/odometry', qos.POLLED_SENSOR_QOS),
+             self._on_goal))
         self.create_subscription(String, 'vehicle/mode', self._on_mode, qos.STATE_SUB_QOS)
         self.create_subscription(Bool, 'vehicle/guided', self._on_guided, qos.STATE_SUB_QOS)
         self.create_service(Trigger, 'planner/start', self._on_start)
@@ -82,6 +95,7 @@ class PlannerNode(Node):
         self._state_sent = None
         self.failed = None            # why the tick raised (no more setpoints), or None
         self._setpoint = None         # the setpoint message, filled again every tick
+        self._phase, self._tau = Float64(), Float64()      # the same, planner/phase and tau
         self._rate = self.supervisor.planner_params.rate_hz
         self._timer = self.create_timer(1.0 / self._rate, self._tick)
         self.create_timer(1.0, self._publish_state)
@@ -97,33 +111,45 @@ class PlannerNode(Node):
 
     # -- inputs ---------------------------------------------------------------------------
 
-    def _on_vehicle(self, msg: Odometry) -> None:
-        self._odometry(msg, 'vehicle/odometry', self.supervisor.on_vehicle)
+    def _take_odometry(self) -> None:
+        """Hand the supervisor every odometry message queued since the last call (doc)."""
+        clock = self.get_clock()
+        now_ns, received = clock.now().nanoseconds, not clock.ros_time_is_active
+        taken = False
+        for subscription, handler in self._odometry_in:
+            for msg, arrival_ns in subscription.take(now_ns, received):
+                handler(msg, arrival_ns * 1e-9)
+                taken = True
+        if taken:
+            self._sync()
 
-    def _on_goal(self, msg: Odometry) -> None:
-        self._odometry(msg, 'goal/odometry', self.supervisor.on_goal)
+    def _on_vehicle(self, msg: Odometry, now: float) -> None:
+        self._odometry(msg, now, 'vehicle/odometry', self.supervisor.on_vehicle)
 
-    def _odometry(self, msg: Odometry, topic: str, sink) -> None:
-        now = self._now()
+    def _on_goal(self, msg: Odometry, now: float) -> None:
+        self._odometry(msg, now, 'goal/odometry', self.supervisor.on_goal)
+
+    def _odometry(self, msg: Odometry, now: float, topic: str, sink) -> None:
         try:
             data = odometry_state_from_msg(msg)
         except ValueError as exc:
             self.get_logger().warning(f'{topic} refused: {exc}', throttle_duration_sec=1.0)
             self.supervisor.on_bad_input(now, f'{topic}: {exc}')
-            self._sync()
             return
         sink(now, data.position, data.velocity, data.yaw, stamp=data.stamp)
-        self._sync()
 
     def _on_mode(self, msg: String) -> None:
+        self._take_odometry()
         self.supervisor.on_mode(self._now(), msg.data)
         self._sync()
 
     def _on_guided(self, msg: Bool) -> None:
+        self._take_odometry()
         self.supervisor.on_guided(self._now(), msg.data)
         self._sync()
 
     def _on_start(self, request, response):
+        self._take_odometry()
         if self.failed is not None:
             response.success, response.message = False, f'refused: the planner failed ' \
                 f'({self.failed}); restart planner_node'
@@ -134,6 +160,7 @@ class PlannerNode(Node):
         return response
 
     def _on_abort(self, request, response):
+        self._take_odometry()
         response.success, response.message = self.supervisor.abort(self._now())
         self.get_logger().warning(f'planner/abort: {response.message}')
         self._sync()
@@ -177,6 +204,7 @@ class PlannerNode(Node):
             self.get_logger().error(f'could not publish ABORTED after the failure: {exc}')
 
     def _tick_once(self) -> None:
+        self._take_odometry()
         now = self.get_clock().now()
         tick = self.supervisor.tick(now.nanoseconds * 1e-9)
         self._log(tick.events)
@@ -184,12 +212,12 @@ class PlannerNode(Node):
         try:
             if tick.command is not None:
                 c = tick.command
-                self._setpoint = setpoint_to_msg(now.to_msg(), c.position, c.velocity,
+                self._setpoint = setpoint_to_msg(now, c.position, c.velocity,
                                                  c.acceleration, c.yaw, out=self._setpoint)
                 self._pub_setpoint.publish(self._setpoint)
             if tick.s is not None:
-                self._pub_phase.publish(float64_msg(tick.s))
-                self._pub_tau.publish(float64_msg(tick.tau))
+                self._pub_phase.publish(float64_msg(tick.s, out=self._phase))
+                self._pub_tau.publish(float64_msg(tick.tau, out=self._tau))
         except ValueError as exc:   # never publish a non-finite number: hold instead
             self.supervisor.abort(now.nanoseconds * 1e-9, f'refused to publish: {exc}')
             self._sync()
@@ -221,6 +249,13 @@ class PlannerNode(Node):
     def state(self) -> State:
         """The supervisor's current state."""
         return self.supervisor.state
+
+    def destroy_node(self):
+        """Destroy the odometry subscriptions, then the node."""
+        for subscription, _ in getattr(self, '_odometry_in', ()):
+            subscription.destroy()
+        self._odometry_in = ()
+        return super().destroy_node()
 
 
 def main(args=None):

@@ -202,7 +202,8 @@ class OdometryData:
 
 def odometry_to_msg(stamp, position, orientation, velocity, angular_velocity=(0.0, 0.0, 0.0),
                     *, pose_covariance=None, twist_covariance=None,
-                    frame_id: str = WORLD_FRAME, child_frame_id: str = BODY_FRAME) -> Odometry:
+                    frame_id: str = WORLD_FRAME, child_frame_id: str = BODY_FRAME,
+                    out: Optional[Odometry] = None) -> Odometry:
     """
     Build a nav_msgs/Odometry; ``velocity`` is given in the world frame.
 
@@ -225,29 +226,75 @@ def odometry_to_msg(stamp, position, orientation, velocity, angular_velocity=(0.
         rotated into the child frame like the twist.
     frame_id, child_frame_id : str
         Header and child frames.
+    out : Odometry, optional
+        A message to fill again instead of a new one (a publisher serialises at
+        ``publish()``, so reusing it is safe); every field is written.
 
     """
-    p = finite_vector('odometry position', position)
-    q = _unit_quaternion('odometry orientation', orientation)
-    v = finite_vector('odometry velocity', velocity)
-    w = finite_vector('odometry angular_velocity', angular_velocity)
-    rot = quat_xyzw_to_rotation(q)
-    msg = Odometry()
-    msg.header.stamp = to_time_msg(stamp)
-    msg.header.frame_id = frame_id
-    msg.child_frame_id = child_frame_id
-    _set_xyz(msg.pose.pose.position, p)
-    o = msg.pose.pose.orientation
-    o.x, o.y, o.z, o.w = (float(c) for c in q)
-    if pose_covariance is not None:      # else the message's own zeros
-        msg.pose.covariance = _covariance('odometry pose_covariance', pose_covariance).ravel()
-    _set_xyz(msg.twist.twist.linear, rot.T @ v)
-    _set_xyz(msg.twist.twist.angular, w)
-    if twist_covariance is not None:
-        twist_cov = _covariance('odometry twist_covariance', twist_covariance)
-        j = _twist_rotation(rot.T)
-        msg.twist.covariance = (j @ twist_cov @ j.T).ravel()
+    p = _floats('odometry position', position)
+    x, y, z, w = _unit_floats('odometry orientation', orientation)
+    vx, vy, vz = _floats('odometry velocity', velocity)
+    ang = _floats('odometry angular_velocity', angular_velocity)
+    pose_cov = None if pose_covariance is None else \
+        _covariance('odometry pose_covariance', pose_covariance)
+    twist_cov = None if twist_covariance is None else \
+        _covariance('odometry twist_covariance', twist_covariance)
+    # R(q) (frames.quat_xyzw_to_rotation) in floats; the twist is R^T v
+    r00, r01, r02 = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
+    r10, r11, r12 = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
+    r20, r21, r22 = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
+    msg = out if out is not None else Odometry()
+    _set_stamp(msg.header, stamp)
+    if msg.header.frame_id != frame_id:
+        msg.header.frame_id = frame_id
+    if msg.child_frame_id != child_frame_id:
+        msg.child_frame_id = child_frame_id
+    pose, twist = msg.pose, msg.twist
+    t = pose.pose.position
+    t.x, t.y, t.z = p
+    o = pose.pose.orientation
+    o.x, o.y, o.z, o.w = x, y, z, w
+    lin = twist.twist.linear
+    lin.x = r00 * vx + r10 * vy + r20 * vz
+    lin.y = r01 * vx + r11 * vy + r21 * vz
+    lin.z = r02 * vx + r12 * vy + r22 * vz
+    a = twist.twist.angular
+    a.x, a.y, a.z = ang
+    if pose_cov is not None:
+        pose.covariance[:] = pose_cov.ravel()
+    elif out is not None:                 # else the new message's own zeros
+        pose.covariance.fill(0.0)
+    if twist_cov is not None:
+        j = _twist_rotation(np.array([[r00, r10, r20], [r01, r11, r21], [r02, r12, r22]]))
+        twist.covariance[:] = (j @ twist_cov @ j.T).ravel()
+    elif out is not None:
+        twist.covariance.fill(0.0)
     return msg
+
+
+def _floats(name: str, value, size: int = 3) -> tuple:
+    """:func:`finite_vector` as a tuple of floats, without numpy for a plain 3- or 4-vector."""
+    if isinstance(value, np.ndarray):
+        items = value.tolist() if value.shape == (size,) else None
+    else:
+        items = value if isinstance(value, (tuple, list)) and len(value) == size else None
+    if items is not None:
+        try:
+            items = tuple(float(c) for c in items)
+        except (TypeError, ValueError):
+            items = None
+        if items is not None and all(map(math.isfinite, items)):
+            return items
+    return tuple(finite_vector(name, value, size).tolist())   # its named error, or converted
+
+
+def _unit_floats(name: str, value) -> tuple:
+    """:func:`_unit_quaternion` as four floats."""
+    q = _floats(name, value, 4)
+    norm = math.sqrt(sum(c * c for c in q))
+    if abs(norm - 1.0) > _QUAT_NORM_TOL:
+        raise ValueError(f'{name} = {list(q)} is not a unit quaternion (norm {norm:.3g})')
+    return tuple(c / norm for c in q)
 
 
 def odometry_from_msg(msg: Odometry, *, frame_id: Optional[str] = WORLD_FRAME,
@@ -391,16 +438,16 @@ class Setpoint:
     yaw: float                # rad, counter-clockwise from east
 
 
-def _finite3(name: str, value) -> tuple:
-    """Three finite floats from a 3-sequence (fast path for the 100 Hz setpoint)."""
-    try:
-        x, y, z = value
-        x, y, z = float(x), float(y), float(z)
-    except (TypeError, ValueError):
-        raise ValueError(f'{name} = {value!r} is invalid: expected 3 numbers') from None
-    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
-        raise ValueError(f'{name} = {[x, y, z]} is not finite')
-    return x, y, z
+def _set_stamp(header, stamp) -> None:
+    """Write ``stamp`` (anything :func:`to_time_msg` takes) into ``header.stamp`` in place."""
+    if hasattr(stamp, 'seconds_nanoseconds'):          # an rclpy Time: no message built
+        sec, nanosec = stamp.seconds_nanoseconds()
+        if sec < 0 or sec > _INT32_MAX:
+            raise ValueError(f'time stamp {stamp!r} is out of range: allowed [0, 2**31) s')
+    else:
+        t = to_time_msg(stamp)
+        sec, nanosec = t.sec, t.nanosec
+    header.stamp.sec, header.stamp.nanosec = sec, nanosec
 
 
 def _empty_setpoint() -> MultiDOFJointTrajectory:
@@ -424,20 +471,22 @@ def setpoint_to_msg(stamp, position, velocity, acceleration, yaw: float, *,
     (a publisher serialises at ``publish()``, so reusing it is safe and faster).
     Raises ValueError for non-finite input, so no NaN setpoint is ever built.
     """
-    p = _finite3('setpoint position', position)
-    v = _finite3('setpoint velocity', velocity)
-    a = _finite3('setpoint acceleration', acceleration)
+    p = _floats('setpoint position', position)
+    v = _floats('setpoint velocity', velocity)
+    a = _floats('setpoint acceleration', acceleration)
     yaw = float(yaw)
     if not math.isfinite(yaw):
         raise ValueError(f'setpoint yaw = {yaw!r} is not finite')
     msg = out if out is not None else _empty_setpoint()
-    msg.header.stamp = to_time_msg(stamp)
-    msg.header.frame_id = frame_id
+    _set_stamp(msg.header, stamp)
+    if msg.header.frame_id != frame_id:
+        msg.header.frame_id = frame_id
     point = msg.points[0]
     tf = point.transforms[0]
     t, r = tf.translation, tf.rotation
     t.x, t.y, t.z = p
-    r.x, r.y, r.z, r.w = (float(c) for c in yaw_to_quat_xyzw(yaw))
+    r.x = r.y = 0.0                               # the pure-yaw quaternion (frames.py)
+    r.z, r.w = math.sin(yaw / 2.0), math.cos(yaw / 2.0)
     lv, la = point.velocities[0].linear, point.accelerations[0].linear
     lv.x, lv.y, lv.z = v
     la.x, la.y, la.z = a
@@ -474,12 +523,15 @@ def setpoint_from_msg(msg: MultiDOFJointTrajectory, *,
 
 # ---------------------------------------------------------------- std_msgs
 
-def float64_msg(value: float) -> Float64:
-    """std_msgs/Float64 of a finite float."""
+def float64_msg(value: float, out: Optional[Float64] = None) -> Float64:
+    """std_msgs/Float64 of a finite float (``out``: a message to fill again instead)."""
     value = float(value)
     if not math.isfinite(value):
         raise ValueError(f'Float64 value {value!r} is not finite')
-    return Float64(data=value)
+    if out is None:
+        return Float64(data=value)
+    out.data = value
+    return out
 
 
 def string_msg(text: str) -> String:

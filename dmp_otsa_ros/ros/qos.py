@@ -28,7 +28,10 @@ topic                  type                      publisher profile       subscri
 
 (``TOPIC_QOS`` holds the same table as a dict.) Sensor streams are best-effort,
 depth 1: only the newest sample matters and a lost one is replaced one period
-later. Setpoints and states are reliable. States are published transient-local
+later. planner_node reads its two odometry streams at its tick, not per message
+(:mod:`dmp_otsa_ros.ros.polled`), with :data:`POLLED_SENSOR_QOS`: the same
+policies, depth 10, so every message that arrived since the last tick is checked.
+Setpoints and states are reliable. States are published transient-local
 (a node that joins late gets the current state at once) but subscribed
 volatile, so a plain ``ros2 topic pub`` of a mode still connects.
 """
@@ -39,8 +42,8 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
                        ReliabilityPolicy)
 
 __all__ = [
-    'SENSOR_QOS', 'POSE_SUB_QOS', 'SETPOINT_QOS', 'STATE_PUB_QOS', 'STATE_SUB_QOS',
-    'TELEMETRY_QOS', 'TOPIC_QOS',
+    'SENSOR_QOS', 'POLLED_SENSOR_QOS', 'POSE_SUB_QOS', 'SETPOINT_QOS', 'STATE_PUB_QOS',
+    'STATE_SUB_QOS', 'TELEMETRY_QOS', 'TOPIC_QOS',
 ]
 
 #: Sensor streams (odometry, pad poses), publishers and subscriptions:
@@ -49,6 +52,17 @@ SENSOR_QOS = QoSProfile(
     reliability=ReliabilityPolicy.BEST_EFFORT,
     history=HistoryPolicy.KEEP_LAST,
     depth=1,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+#: planner_node's odometry subscriptions, read at its tick (:mod:`dmp_otsa_ros.ros.polled`):
+#: SENSOR_QOS with keep last 10, so the messages of several ticks (100 ms of the
+#: 100 Hz goal/odometry) wait in order to be checked one by one. Depth does not
+#: affect matching.
+POLLED_SENSOR_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
     durability=DurabilityPolicy.VOLATILE,
 )
 

@@ -63,6 +63,28 @@ def test_odometry_validation_names_what_is_wrong():
         cv.odometry_to_msg(1.0, (0, 0, 0), (0, 0, 0, 1), (math.nan, 0, 0))
 
 
+def test_a_refilled_odometry_message_equals_a_new_one_and_keeps_no_old_field():
+    rclpy_time = pytest.importorskip('rclpy.time')
+    q = _attitude(0.1, -0.2, 0.7)
+    cov = np.diag(np.arange(1.0, 7.0))
+    out = cv.odometry_to_msg(3.5, (1, 2, 3), q, (0.5, -0.25, 0.1), (0.0, 0.1, 0.2),
+                             pose_covariance=cov, twist_covariance=cov,
+                             child_frame_id='landing_pad')
+    stamp = rclpy_time.Time(seconds=7, nanoseconds=250)
+    again = cv.odometry_to_msg(stamp, (4, 5, 6), (0, 0, 0, 1), (1, 0, 0), out=out)
+    fresh = cv.odometry_to_msg(stamp, (4, 5, 6), (0, 0, 0, 1), (1, 0, 0))
+    assert again is out and again == fresh          # covariances back to zeros, frames too
+    with pytest.raises(ValueError, match='odometry position has shape'):
+        cv.odometry_to_msg(1.0, (0, 0), (0, 0, 0, 1), (0, 0, 0), out=out)
+    with pytest.raises(ValueError, match=r'odometry orientation = \[0.0, 0.0, 0.0, 0.5\] is '
+                       'not a unit quaternion'):
+        cv.odometry_to_msg(1.0, (0, 0, 0), (0, 0, 0, 0.5), (0, 0, 0), out=out)
+    assert out == fresh                             # a refused input leaves it untouched
+    sp = cv.setpoint_to_msg(stamp, np.ones(3), np.zeros(3), np.zeros(3), 0.4)
+    assert sp.header.stamp == stamp.to_msg()
+    assert cv.setpoint_from_msg(sp).yaw == pytest.approx(0.4)
+
+
 def test_pose_round_trip_and_validation():
     q = yaw_to_quat_xyzw(0.4)
     pose = cv.pose_from_msg(cv.pose_to_msg(3.5, (1.0, 2.0, 3.0), q))
