@@ -71,7 +71,14 @@ def role_node(args, rest) -> int:
     ticks = []
     _record_ticks(planner_node.PlannerNode, '_tick', ticks)
     module = importlib.import_module(f'dmp_otsa_ros.nodes.{args.module}')
-    status = module.main([args.module] + rest)
+    out = os.environ.get('BENCH_CPROFILE')
+    if out:                 # --cprofile: the whole run under cProfile (slower: relative only)
+        import cProfile
+        profiler = cProfile.Profile(time.thread_time)     # CPU of this (the executor) thread
+        status = profiler.runcall(module.main, [args.module] + rest)
+        profiler.dump_stats(os.path.join(out, f'{args.module}.prof'))
+    else:
+        status = module.main([args.module] + rest)
     with open(args.result, 'w', encoding='utf-8') as f:
         json.dump({'ticks': ticks, 'status': status}, f)
     return status
@@ -230,6 +237,20 @@ def proc_cpu(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / CLK_TCK
 
 
+def proc_wakeups(pid: int) -> int:
+    """Voluntary context switches of all threads of ``pid`` (each a sleep ended by a wake-up)."""
+    total = 0
+    for tid in os.listdir(f'/proc/{pid}/task'):
+        try:
+            with open(f'/proc/{pid}/task/{tid}/status', encoding='utf-8') as f:
+                for line in f:
+                    if line.startswith('voluntary_ctxt_switches'):
+                        total += int(line.split()[1])
+        except OSError:                 # a thread that ended meanwhile
+            pass
+    return total
+
+
 def _py_spy() -> str:
     near = os.path.join(os.path.dirname(sys.executable), 'py-spy')
     return near if os.path.exists(near) else 'py-spy'
@@ -265,10 +286,13 @@ def timer_figures(ticks, begin_ns: int, end_ns: int) -> dict:
 
 
 def run_phase(graph: str, executor: str, seconds: float, cap: float | None,
-              tmp: str, profile: str | None = None, code: str = ROOT) -> dict:
+              tmp: str, profile: str | None = None, code: str = ROOT,
+              cprofile: str | None = None) -> dict:
     """Run one graph beside the bare node (the package imported from ``code``)."""
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                ROS_DOMAIN_ID=str(5 + (os.getpid() + int(time.time())) % 85))
+    if cprofile:
+        env['BENCH_CPROFILE'] = os.path.abspath(cprofile)
     env['PYTHONPATH'] = os.pathsep.join([code] + [p for p in [env.get('PYTHONPATH')] if p])
     me = [sys.executable, os.path.abspath(__file__)]
     tag = f'{graph}-{executor}-{"cap" if cap else "free"}-{len(os.listdir(tmp))}'
@@ -309,6 +333,7 @@ def run_phase(graph: str, executor: str, seconds: float, cap: float | None,
     load0 = _load()
     begin = time.monotonic_ns()
     cpu0 = {k: proc_cpu(p.pid) for k, p in procs.items()}
+    wake0 = {k: proc_wakeups(p.pid) for k, p in procs.items()}
     thr0 = {k: c.throttled() for k, c in caps.items()}
     spies = []
     if profile:
@@ -320,6 +345,7 @@ def run_phase(graph: str, executor: str, seconds: float, cap: float | None,
     time.sleep(seconds)
     end = time.monotonic_ns()
     cpu1 = {k: proc_cpu(p.pid) for k, p in procs.items()}
+    wake1 = {k: proc_wakeups(p.pid) for k, p in procs.items()}
     thr1 = {k: c.throttled() for k, c in caps.items()}
     load1 = _load()
     for spy in spies:
@@ -336,7 +362,8 @@ def run_phase(graph: str, executor: str, seconds: float, cap: float | None,
     wall = (end - begin) / 1e9
     out = {'graph': graph, 'executor': executor, 'cap': cap, 'load': [load0, load1],
            'code': code,
-           'seconds': wall, 'cpu': {k: (cpu1[k] - cpu0[k]) / wall * 100.0 for k in procs}}
+           'seconds': wall, 'cpu': {k: (cpu1[k] - cpu0[k]) / wall * 100.0 for k in procs},
+           'wakeups': {k: (wake1[k] - wake0[k]) / wall for k in procs}}
     results = {}
     for k in list(procs) + ['mocap', 'autopilot']:
         path = os.path.join(tmp, f'{tag}-{k}.json')
@@ -371,8 +398,10 @@ def print_phase(r: dict) -> None:
           f"{r['load'][0]} -> {r['load'][1]}, {r['maneuvers']} maneuvers, autopilot took "
           f"{r['autopilot'].get('setpoints')} setpoints ({r['autopilot'].get('rejected')} "
           'rejected)')
+    wake = r.get('wakeups', {})
     for k, v in cpu.items():
-        print(f'  CPU {k:22s} {v:6.1f} % of a core  ({v / cpu["bare"]:.2f} x bare)')
+        print(f'  CPU {k:22s} {v:6.1f} % of a core  ({v / cpu["bare"]:.2f} x bare), '
+              f'{wake.get(k, float("nan")):5.0f} thread wake-ups/s')
     if r['graph'] == 'processes':
         print(f'  CPU whole graph              {graph_cpu:6.1f} %  ({graph_cpu / cpu["bare"]:.2f}'
               ' x bare; target <= 3)')
@@ -403,10 +432,13 @@ def main(argv=None) -> int:
                         help='also run each phase with the graph and the bare node capped to '
                         'this fraction of one core (no value: 1/3)')
     parser.add_argument('--json', help='write all figures to this file')
-    parser.add_argument('--before', metavar='DIR', help='first run the three-process graph '
-                        'with the package of another checkout (e.g. main: single executor)')
+    parser.add_argument('--before', metavar='DIR', help='run every phase twice, back to '
+                        'back: first with the package of another checkout (e.g. main), then '
+                        'with this one')
     parser.add_argument('--py-spy', dest='profile', help='py-spy record each process into '
                         'this directory during the window (raw folded stacks)')
+    parser.add_argument('--cprofile', help='run each node process under cProfile and write '
+                        '<module>.prof into this directory (it slows them: relative figures)')
     parser.add_argument('--role', choices=sorted(ROLES), help=argparse.SUPPRESS)
     parser.add_argument('--module', help=argparse.SUPPRESS)
     parser.add_argument('--result', help=argparse.SUPPRESS)
@@ -425,21 +457,21 @@ def main(argv=None) -> int:
     print(f'bench_companion: {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} '
           f'UTC, {_machine()}, Python {sys.version.split()[0]}, '
           f"RMW {os.environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp (default)')}")
-    if args.profile:
-        os.makedirs(args.profile, exist_ok=True)
+    for directory in (args.profile, args.cprofile):
+        if directory:
+            os.makedirs(directory, exist_ok=True)
     runs = []
     with tempfile.TemporaryDirectory() as tmp:
-        for cap in caps if args.before else ():
-            r = run_phase('processes', 'single', args.seconds, cap, tmp, None,
-                          os.path.abspath(args.before))
-            print_phase(r)
-            runs.append(r)
         for cap in caps:
             for executor in args.executor:
                 for graph in graphs:
-                    r = run_phase(graph, executor, args.seconds, cap, tmp, args.profile)
-                    print_phase(r)
-                    runs.append(r)
+                    for code in ([os.path.abspath(args.before)] if args.before else []) + [ROOT]:
+                        mine = code == ROOT
+                        r = run_phase(graph, executor, args.seconds, cap, tmp,
+                                      args.profile if mine else None, code,
+                                      args.cprofile if mine else None)
+                        print_phase(r)
+                        runs.append(r)
     if args.json:
         with open(args.json, 'w', encoding='utf-8') as f:
             json.dump(runs, f, indent=1)

@@ -30,7 +30,8 @@ no executor. Every tick, and every start, abort, ``vehicle/mode`` and
 ``vehicle/guided`` callback, first hands the supervisor each message queued since
 the last time, oldest first, with its arrival time (the middleware's reception
 time on the system clock): the same checks, in the same order, as a callback per
-message, about 150 fewer wake-ups a second.
+message, one wake-up fewer per odometry message (100 a second at the default
+rates).
 
 Failure: an exception in the tick (or, under :func:`~dmp_otsa_ros.ros.spin.run_node`,
 in any callback) stops the setpoints for good, publishes ABORTED and refuses

@@ -1,21 +1,21 @@
 """
 A subscription that no executor wakes for: its owner takes the queued messages when it needs them.
 
-planner_node reads ``vehicle/odometry`` (50 Hz) and ``goal/odometry`` (100 Hz)
-only at its 100 Hz tick. With an ordinary subscription the executor wakes up,
-takes and calls back for every message (about 150 wake-ups a second more than the
-tick's 100); a :class:`PolledSubscription` is a plain rcl subscription that is in
-no node's list, so no executor waits on it, and :meth:`PolledSubscription.take`
-returns everything queued since the last call, oldest first, each with the time it
-arrived. It is a real subscription in the ROS graph (``ros2 topic info`` and a
-publisher's ``get_subscription_count()`` see it) with the QoS it is given; its
-queue depth must cover the messages that arrive between two takes (``KEEP_LAST``
-drops the oldest beyond it).
+planner_node reads ``vehicle/odometry`` and ``goal/odometry`` (50 Hz each from
+the bridge and the tracker by default) only at its 100 Hz tick. With an ordinary
+subscription the executor wakes up, takes and calls back for every message (100
+wake-ups a second more than the tick's 100); a :class:`PolledSubscription` is a
+plain rcl subscription that is in no node's list, so no executor waits on it,
+and :meth:`PolledSubscription.take` returns everything queued since the last
+call, oldest first, each with the time it arrived. It is a real subscription in
+the ROS graph (``ros2 topic info`` and a publisher's ``get_subscription_count()``
+see it) with the QoS it is given; its queue depth must cover the messages that
+arrive between two takes (``KEEP_LAST`` drops the oldest beyond it).
 
 The arrival time is the middleware's reception time (``received_timestamp`` of the
 message info, system clock), so a message taken a tick late is still aged from
-when it arrived. It is clamped to ``[the previous arrival on this subscription,
-now]``. It is used only when the owner's clock is the system clock; on simulated
+when it arrived. It is never before the previous arrival on this subscription,
+nor after now. It is used only when the owner's clock is the system clock; on simulated
 time (``use_sim_time``) or when the middleware gives no reception time, the
 arrival is the time of the take.
 
