@@ -3,7 +3,7 @@ landing_sim: the whole graph on the simulated airframe, one scenario, a result.
 
 ::
 
-    landing_sim [--autopilot sim|sitl] [--scenario NAME|PATH] [--mode otsa|noa]
+    landing_sim [--autopilot sim|sitl] [--scenario NAME|PATH] [--mode otsa|noa|robust]
                 [--out DIR] [--json] [--realtime | --speed K] [--timeout S] [--seed N]
                 [--namespace NS] [--executor single|events] [--on-done land|disarm|none]
                 [--no-mcap] [--quiet]
@@ -52,6 +52,8 @@ import os
 import sys
 import time
 
+from ..core.params import PLANNER_PARAM_SPECS
+
 __all__ = ['main']
 
 DEFAULT_SCENARIO = 'ivc_moving_goal'
@@ -84,8 +86,9 @@ def _parser() -> argparse.ArgumentParser:
                    help='scenario name in config/scenarios/ or a YAML path '
                    f'(default {DEFAULT_SCENARIO}: the paper\'s moving pad with a push; '
                    f'{DEFAULT_SITL_SCENARIO} with --autopilot sitl)')
-    p.add_argument('--mode', choices=('otsa', 'noa'), default='otsa',
-                   help='DMP-OTSA or the DMP-NOA baseline (default otsa)')
+    p.add_argument('--mode', choices=PLANNER_PARAM_SPECS['mode'].choices, default='otsa',
+                   help="DMP-OTSA, the DMP-NOA baseline or DMP-OTSA-R ('robust', "
+                   'docs/robust.md) (default otsa)')
     p.add_argument('--out', default=os.path.join('out', 'landing_sim'),
                    help='directory for the plot and the logs (default out/landing_sim)')
     p.add_argument('--json', action='store_true', help='end with one JSON line of results')
