@@ -137,8 +137,10 @@ def test_flight_recorder_executable_records_until_ctrl_c(graph, tmp_path):
         assert graph.spin_until(lambda: src.state.get_subscription_count() >= 1
                                 and src.odom.get_subscription_count() >= 1, 30.0)
         src.state.publish(String(data='IDLE'))
-        for k in range(3):
-            src.odom.publish(odometry_to_msg(5.0 + k, np.array([k, 0.0, 1.0]),
+        # best effort: a message sent before the recorder's side of the match is complete
+        # is lost for good (seen on a busy machine), so send 20 over a second
+        for k in range(20):
+            src.odom.publish(odometry_to_msg(5.0 + 0.1 * k, np.array([k, 0.0, 1.0]),
                                              (0.0, 0.0, 0.0, 1.0), np.zeros(3)))
             graph.spin_for(0.05)
         graph.spin_for(0.5)
@@ -153,5 +155,5 @@ def test_flight_recorder_executable_records_until_ctrl_c(graph, tmp_path):
         for _, channel, _, msg in reader.iter_decoded_messages():
             got.setdefault(channel.topic, []).append(msg)
     assert [m.data for m in got['/uav1/planner/state']] == ['IDLE']
-    assert 1 <= len(got['/uav1/vehicle/odometry']) <= 3      # best effort: most of them
-    assert all(m.header.stamp.sec in (5, 6, 7) for m in got['/uav1/vehicle/odometry'])
+    assert 1 <= len(got['/uav1/vehicle/odometry']) <= 20     # best effort: most of them
+    assert all(m.header.stamp.sec in (5, 6) for m in got['/uav1/vehicle/odometry'])
