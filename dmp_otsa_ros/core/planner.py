@@ -205,9 +205,7 @@ class LandingPlanner:
         h = dt / n
         s = self.s
         lag, transient = self._lag, self._transient
-        # the residual at this measurement: vehicle minus the reference it was tracking
-        rx, ry = ys[0] - y[0], ys[1] - y[1]
-        for _ in range(n):
+        for _ in range(n):     # (rx, ry) after it: the last sub-step's residual, used below
             rx, ry, rz = ys[0] - y[0], ys[1] - y[1], ys[2] - y[2]
             if transient is None:
                 err = math.hypot(rx, ry, rz)

@@ -88,6 +88,7 @@ class TransientError:
     def __init__(self, transient_time: float):
         self.transient_time = transient_time
         self.r_bar = [0.0, 0.0, 0.0]
+        self._h = self._k = None          # the last step length and its filter gain
 
     def reset(self) -> None:
         """Start a maneuver: the slow part is zero (the vehicle starts on y0)."""
@@ -95,7 +96,9 @@ class TransientError:
 
     def update(self, h: float, rx: float, ry: float, rz: float) -> float:
         """Advance the low-pass by ``h`` s; return the transient part's norm (m)."""
-        k = 1.0 - math.exp(-h / self.transient_time)
+        if h != self._h:                  # the sub-step is nearly always 1 / rate_hz
+            self._h, self._k = h, 1.0 - math.exp(-h / self.transient_time)
+        k = self._k
         rb = self.r_bar
         rb[0] += k * (rx - rb[0])
         rb[1] += k * (ry - rb[1])

@@ -99,11 +99,14 @@ def ended_outcome(state: str, supervisor=None):
     reason = supervisor.reason if supervisor is not None else state
     if state == 'DONE':
         return RunOutcome.DONE, reason
-    if supervisor is not None and supervisor.planner.outcome is PlannerOutcome.CEILING:
-        return RunOutcome.CEILING, reason
-    if supervisor is not None and supervisor.planner.outcome is PlannerOutcome.OFF_TRACK:
-        return RunOutcome.OFF_TRACK, reason
+    if supervisor is not None and supervisor.planner.outcome in _PLANNER_ABORTS:
+        return _PLANNER_ABORTS[supervisor.planner.outcome], reason
     return RunOutcome.ABORTED, reason
+
+
+#: The planner's own abort outcomes, each a RunOutcome of the same name.
+_PLANNER_ABORTS = {PlannerOutcome.CEILING: RunOutcome.CEILING,
+                   PlannerOutcome.OFF_TRACK: RunOutcome.OFF_TRACK}
 
 
 class RunRules:

@@ -155,7 +155,7 @@ class _GcsWorker:
 #: the machine runs: on a busy machine a callback can wait longer than the 0.3 s a
 #: dedicated companion computer is given (config/planner.yaml, config/bridge.yaml),
 #: and a lost-data abort or a watchdog hold would be the harness's, not the planner's
-#: (docs/sitl.md, "Known problems": 2 of 34 flights saw a 0.58 s gap in the forwarded
+#: (docs/sitl.md, "Known problems": 2 of 37 flights saw a 0.58 s gap in the forwarded
 #: setpoints while the bridge ticked on). The pad is stationary on SITL
 #: (check_scenario), so 1 s is still safe; the watchdog still holds a vehicle whose
 #: planner died (test_planner_killed_mid_maneuver_the_watchdog_stops_the_vehicle).
