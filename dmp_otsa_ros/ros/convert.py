@@ -45,6 +45,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from dmp_otsa_ros.core.frames import (BODY_FRAME, GOAL_CHILD_FRAME, WORLD_FRAME,
                                       quat_xyzw_to_rotation, quat_xyzw_to_yaw,
                                       yaw_to_quat_xyzw)
+from dmp_otsa_ros.ros import cdr
 
 __all__ = [
     'WORLD_FRAME', 'BODY_FRAME', 'GOAL_CHILD_FRAME',
@@ -53,7 +54,10 @@ __all__ = [
     'odometry_state_from_msg',
     'PoseData', 'pose_to_msg', 'pose_from_msg',
     'Setpoint', 'setpoint_to_msg', 'setpoint_from_msg',
-    'float64_msg', 'string_msg', 'finite_vector', 'path_to_msg', 'plan_markers_to_msg',
+    'float64_msg', 'string_msg',
+    'odometry_state_from_cdr', 'pose_from_cdr', 'setpoint_from_cdr', 'setpoint_to_cdr',
+    'odometry_to_cdr', 'pose_to_cdr', 'float64_to_cdr',
+    'finite_vector', 'path_to_msg', 'plan_markers_to_msg',
 ]
 
 _NS = 1_000_000_000
@@ -341,13 +345,23 @@ def odometry_state_from_msg(msg: Odometry, *,
 
     The same checks and error texts as :func:`odometry_from_msg` (frame, finite
     numbers covariances included, unit quaternion) in plain floats, without
-    building the rotated covariances: the planner's path, 100 times a second.
+    building the rotated covariances. :func:`odometry_state_from_cdr` reads the
+    same from the message's bytes.
     """
     _check_frame('odometry header', msg.header.frame_id, frame_id)
-    pose = msg.pose.pose
-    p = _finite_xyz('odometry position', pose.position)
-    o = pose.orientation
-    x, y, z, w = o.x, o.y, o.z, o.w
+    pose, twist = msg.pose.pose, msg.twist.twist
+    p, o, lin, ang = pose.position, pose.orientation, twist.linear, twist.angular
+    return _odometry_state(
+        msg.header.stamp.sec, msg.header.stamp.nanosec, (p.x, p.y, p.z),
+        (o.x, o.y, o.z, o.w), (lin.x, lin.y, lin.z), (ang.x, ang.y, ang.z),
+        float(np.sum(msg.pose.covariance)), float(np.sum(msg.twist.covariance)))
+
+
+def _odometry_state(sec: int, nanosec: int, p: tuple, q: tuple, lin: tuple, ang: tuple,
+                    pose_cov_sum: float, twist_cov_sum: float) -> OdometryState:
+    """Check and convert the fields of :func:`odometry_state_from_msg`, as floats."""
+    p = _finite_floats('odometry position', p)
+    x, y, z, w = q
     norm = math.sqrt(x * x + y * y + z * z + w * w)
     if not math.isfinite(norm):
         raise ValueError(f'odometry orientation = {[x, y, z, w]} is not finite')
@@ -355,11 +369,10 @@ def odometry_state_from_msg(msg: Odometry, *,
         raise ValueError(f'odometry orientation = {[x, y, z, w]} is not a unit quaternion '
                          f'(norm {norm:.3g})')
     x, y, z, w = x / norm, y / norm, z / norm, w / norm
-    twist = msg.twist.twist
-    vx, vy, vz = _finite_xyz('odometry twist linear', twist.linear)
-    _finite_xyz('odometry twist angular', twist.angular)
-    for name, cov in (('pose', msg.pose.covariance), ('twist', msg.twist.covariance)):
-        if not math.isfinite(float(np.sum(cov))):
+    vx, vy, vz = _finite_floats('odometry twist linear', lin)
+    _finite_floats('odometry twist angular', ang)
+    for name, total in (('pose', pose_cov_sum), ('twist', twist_cov_sum)):
+        if not math.isfinite(total):       # a sum is finite only if every term is (or huge)
             raise ValueError(f'odometry {name} covariance is not finite')
     velocity = ((1 - 2 * (y * y + z * z)) * vx + 2 * (x * y - z * w) * vy
                 + 2 * (x * z + y * w) * vz,
@@ -368,14 +381,14 @@ def odometry_state_from_msg(msg: Odometry, *,
                 2 * (x * z - y * w) * vx + 2 * (y * z + x * w) * vy
                 + (1 - 2 * (x * x + y * y)) * vz)
     yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return OdometryState(time_to_sec(msg.header.stamp), p, velocity, yaw)
+    return OdometryState(sec + nanosec * 1e-9, p, velocity, yaw)
 
 
-def _finite_xyz(name: str, v) -> tuple:
-    x, y, z = v.x, v.y, v.z
+def _finite_floats(name: str, v: tuple) -> tuple:
+    x, y, z = v
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
         raise ValueError(f'{name} = {[x, y, z]} is not finite')
-    return x, y, z
+    return v
 
 
 # ----------------------------------------------------------------------- pose
@@ -417,11 +430,15 @@ def pose_to_msg(stamp, position, orientation=(0.0, 0.0, 0.0, 1.0), *,
 def pose_from_msg(msg: PoseStamped, *, frame_id: Optional[str] = WORLD_FRAME) -> PoseData:
     """Read a geometry_msgs/PoseStamped; ValueError for a wrong frame or bad numbers."""
     _check_frame('pose header', msg.header.frame_id, frame_id)
-    p = finite_vector('pose position', _xyz(msg.pose.position))
-    o = msg.pose.orientation
-    q = _unit_quaternion('pose orientation', (o.x, o.y, o.z, o.w))
-    return PoseData(stamp=time_to_sec(msg.header.stamp), stamp_ns=time_to_ns(msg.header.stamp),
-                    frame_id=msg.header.frame_id, position=p, orientation=q)
+    p, o = msg.pose.position, msg.pose.orientation
+    return _pose_data(msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id,
+                      (p.x, p.y, p.z), (o.x, o.y, o.z, o.w))
+
+
+def _pose_data(sec: int, nanosec: int, frame_id: str, p, q) -> PoseData:
+    return PoseData(stamp=sec + nanosec * 1e-9, stamp_ns=sec * _NS + nanosec, frame_id=frame_id,
+                    position=finite_vector('pose position', p),
+                    orientation=_unit_quaternion('pose orientation', q))
 
 
 # ------------------------------------------------------------------- setpoint
@@ -438,16 +455,20 @@ class Setpoint:
     yaw: float                # rad, counter-clockwise from east
 
 
-def _set_stamp(header, stamp) -> None:
-    """Write ``stamp`` (anything :func:`to_time_msg` takes) into ``header.stamp`` in place."""
+def _stamp_parts(stamp) -> tuple:
+    """``(sec, nanosec)`` of ``stamp`` (anything :func:`to_time_msg` takes)."""
     if hasattr(stamp, 'seconds_nanoseconds'):          # an rclpy Time: no message built
         sec, nanosec = stamp.seconds_nanoseconds()
         if sec < 0 or sec > _INT32_MAX:
             raise ValueError(f'time stamp {stamp!r} is out of range: allowed [0, 2**31) s')
-    else:
-        t = to_time_msg(stamp)
-        sec, nanosec = t.sec, t.nanosec
-    header.stamp.sec, header.stamp.nanosec = sec, nanosec
+        return sec, nanosec
+    t = to_time_msg(stamp)
+    return t.sec, t.nanosec
+
+
+def _set_stamp(header, stamp) -> None:
+    """Write ``stamp`` (anything :func:`to_time_msg` takes) into ``header.stamp`` in place."""
+    header.stamp.sec, header.stamp.nanosec = _stamp_parts(stamp)
 
 
 def _empty_setpoint() -> MultiDOFJointTrajectory:
@@ -456,6 +477,17 @@ def _empty_setpoint() -> MultiDOFJointTrajectory:
     msg.points = [MultiDOFJointTrajectoryPoint(
         transforms=[Transform()], velocities=[Twist()], accelerations=[Twist()])]
     return msg
+
+
+def _setpoint_values(position, velocity, acceleration, yaw) -> tuple:
+    """Check a setpoint to build and return its floats; ValueError names a non-finite one."""
+    p = _floats('setpoint position', position)
+    v = _floats('setpoint velocity', velocity)
+    a = _floats('setpoint acceleration', acceleration)
+    yaw = float(yaw)
+    if not math.isfinite(yaw):
+        raise ValueError(f'setpoint yaw = {yaw!r} is not finite')
+    return p, v, a, yaw
 
 
 def setpoint_to_msg(stamp, position, velocity, acceleration, yaw: float, *,
@@ -471,12 +503,7 @@ def setpoint_to_msg(stamp, position, velocity, acceleration, yaw: float, *,
     (a publisher serialises at ``publish()``, so reusing it is safe and faster).
     Raises ValueError for non-finite input, so no NaN setpoint is ever built.
     """
-    p = _floats('setpoint position', position)
-    v = _floats('setpoint velocity', velocity)
-    a = _floats('setpoint acceleration', acceleration)
-    yaw = float(yaw)
-    if not math.isfinite(yaw):
-        raise ValueError(f'setpoint yaw = {yaw!r} is not finite')
+    p, v, a, yaw = _setpoint_values(position, velocity, acceleration, yaw)
     msg = out if out is not None else _empty_setpoint()
     _set_stamp(msg.header, stamp)
     if msg.header.frame_id != frame_id:
@@ -510,14 +537,22 @@ def setpoint_from_msg(msg: MultiDOFJointTrajectory, *,
         if n != 1:
             raise ValueError(f'setpoint point has {n} {field}: expected exactly 1')
     tf = point.transforms[0]
-    p = finite_vector('setpoint position', _xyz(tf.translation))
-    r = tf.rotation
-    q = _unit_quaternion('setpoint rotation', (r.x, r.y, r.z, r.w))
+    t, r = tf.translation, tf.rotation
+    v, a = point.velocities[0].linear, point.accelerations[0].linear
+    return _setpoint_data(msg.header.stamp.sec, msg.header.stamp.nanosec,
+                          (t.x, t.y, t.z), (r.x, r.y, r.z, r.w), (v.x, v.y, v.z),
+                          (a.x, a.y, a.z))
+
+
+def _setpoint_data(sec: int, nanosec: int, p, q, v, a) -> Setpoint:
+    """Check the values of :func:`setpoint_from_msg` (after its shape checks)."""
+    p = finite_vector('setpoint position', p)
+    q = _unit_quaternion('setpoint rotation', q)
     if abs(q[0]) > 1e-3 or abs(q[1]) > 1e-3:
         raise ValueError(f'setpoint rotation = {q.tolist()} is not a pure yaw rotation')
-    v = finite_vector('setpoint velocity', _xyz(point.velocities[0].linear))
-    a = finite_vector('setpoint acceleration', _xyz(point.accelerations[0].linear))
-    return Setpoint(stamp=time_to_sec(msg.header.stamp), stamp_ns=time_to_ns(msg.header.stamp),
+    v = finite_vector('setpoint velocity', v)
+    a = finite_vector('setpoint acceleration', a)
+    return Setpoint(stamp=sec + nanosec * 1e-9, stamp_ns=sec * _NS + nanosec,
                     position=p, velocity=v, acceleration=a, yaw=quat_xyzw_to_yaw(q))
 
 
@@ -629,3 +664,156 @@ def plan_markers_to_msg(stamp, pad, pad_yaw: float, pad_size: float, setpoint, v
                     for a in angles]
         out.markers.append(m)
     return out
+
+
+# -------------------------------------------------- serialized messages (bytes)
+#
+# The hot topics as their CDR bytes (cdr.py): a subscription with ``raw=True``
+# hands the callback ``bytes``, ``Publisher.publish`` takes them. Each reader makes
+# the same checks with the same error texts as its ``*_from_msg`` twin (they share
+# the code after the fields are read), each builder the bytes that rclpy would
+# serialize from its ``*_to_msg`` twin (test/ros/test_convert_cdr.py compares both
+# ways, on rclpy's own serializer).
+
+def _malformed(what: str, exc: Exception) -> ValueError:
+    return ValueError(f'{what} message is malformed: {exc}')
+
+
+def odometry_state_from_cdr(data: bytes, *,
+                            frame_id: Optional[str] = WORLD_FRAME) -> OdometryState:
+    """Read a serialized nav_msgs/Odometry as :func:`odometry_state_from_msg` reads one."""
+    try:
+        r = cdr.Reader(data)
+        sec, nanosec = r.stamp()
+        frame = r.string()
+        r.skip_string()                                  # child_frame_id
+        f = r.doubles(85)                                # pose, its covariance, twist, its
+    except cdr.Malformed as exc:                         # covariance
+        raise _malformed('odometry', exc) from None
+    _check_frame('odometry header', frame, frame_id)
+    return _odometry_state(sec, nanosec, f[0:3], f[3:7], f[43:46], f[46:49],
+                           sum(f[7:43]), sum(f[49:85]))
+
+
+def pose_from_cdr(data: bytes, *, frame_id: Optional[str] = WORLD_FRAME) -> PoseData:
+    """Read a serialized geometry_msgs/PoseStamped as :func:`pose_from_msg` reads one."""
+    try:
+        r = cdr.Reader(data)
+        sec, nanosec = r.stamp()
+        frame = r.string()
+        f = r.doubles(7)
+    except cdr.Malformed as exc:
+        raise _malformed('pose', exc) from None
+    _check_frame('pose header', frame, frame_id)
+    return _pose_data(sec, nanosec, frame, f[0:3], f[3:7])
+
+
+def setpoint_from_cdr(data: bytes, *, frame_id: Optional[str] = WORLD_FRAME) -> Setpoint:
+    """Read a serialized MultiDOFJointTrajectory as :func:`setpoint_from_msg` reads one."""
+    try:
+        r = cdr.Reader(data)
+        sec, nanosec = r.stamp()
+        frame = r.string()
+        for _ in range(r.u32()):                         # joint_names
+            r.skip_string()
+        _check_frame('setpoint header', frame, frame_id)
+        points = r.u32()
+        if points != 1:
+            raise ValueError(f'setpoint has {points} points: expected exactly 1')
+        fields = {}
+        for field, size in (('transforms', 7), ('velocities', 6), ('accelerations', 6)):
+            n = r.u32()
+            if n != 1:
+                raise ValueError(f'setpoint point has {n} {field}: expected exactly 1')
+            fields[field] = r.doubles(size)
+        r.stamp()                                        # time_from_start: not used
+    except cdr.Malformed as exc:
+        raise _malformed('setpoint', exc) from None
+    tf, v, a = fields['transforms'], fields['velocities'], fields['accelerations']
+    return _setpoint_data(sec, nanosec, tf[0:3], tf[3:7], v[0:3], a[0:3])
+
+
+_SETPOINT_LAYOUTS: dict = {}
+_ODOMETRY_LAYOUTS: dict = {}
+_ZEROS_36 = (0.0,) * 36
+_FLOAT64 = cdr.Layout().doubles(1).compile()
+
+
+def _setpoint_layout(frame_id: str) -> cdr.Layout:
+    layout = _SETPOINT_LAYOUTS.get(frame_id)
+    if layout is None:
+        layout = _SETPOINT_LAYOUTS[frame_id] = (
+            cdr.Layout().stamp().string(frame_id)
+            .count(1).string(BODY_FRAME)                 # joint_names
+            .count(1)                                    # points
+            .count(1).doubles(3).doubles(2, 0.0).doubles(2)       # transforms: yaw rotation
+            .count(1).doubles(3).doubles(3, 0.0)         # velocities
+            .count(1).doubles(3).doubles(3, 0.0)         # accelerations
+            .count(0).count(0)                           # time_from_start
+            .compile())
+    return layout
+
+
+def setpoint_to_cdr(stamp, position, velocity, acceleration, yaw: float, *,
+                    frame_id: str = WORLD_FRAME) -> bytes:
+    """Serialize what :func:`setpoint_to_msg` builds from the same arguments (same checks)."""
+    p, v, a, yaw = _setpoint_values(position, velocity, acceleration, yaw)
+    sec, nanosec = _stamp_parts(stamp)
+    return _setpoint_layout(frame_id).pack(
+        sec, nanosec, *p, math.sin(yaw / 2.0), math.cos(yaw / 2.0), *v, *a)
+
+
+def odometry_to_cdr(stamp, position, orientation, velocity, angular_velocity=(0.0, 0.0, 0.0),
+                    *, pose_covariance=None, twist_covariance=None,
+                    frame_id: str = WORLD_FRAME, child_frame_id: str = BODY_FRAME) -> bytes:
+    """Serialize what :func:`odometry_to_msg` builds from the same arguments (same checks)."""
+    p = _floats('odometry position', position)
+    x, y, z, w = _unit_floats('odometry orientation', orientation)
+    vx, vy, vz = _floats('odometry velocity', velocity)
+    ang = _floats('odometry angular_velocity', angular_velocity)
+    pose_cov = _ZEROS_36 if pose_covariance is None else \
+        _covariance('odometry pose_covariance', pose_covariance).ravel().tolist()
+    twist_cov = None if twist_covariance is None else \
+        _covariance('odometry twist_covariance', twist_covariance)
+    r00, r01, r02 = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
+    r10, r11, r12 = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
+    r20, r21, r22 = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
+    if twist_cov is None:
+        twist_cov = _ZEROS_36
+    else:
+        j = _twist_rotation(np.array([[r00, r10, r20], [r01, r11, r21], [r02, r12, r22]]))
+        twist_cov = (j @ twist_cov @ j.T).ravel().tolist()
+    key = (frame_id, child_frame_id)
+    layout = _ODOMETRY_LAYOUTS.get(key)
+    if layout is None:
+        layout = _ODOMETRY_LAYOUTS[key] = (
+            cdr.Layout().stamp().string(frame_id).string(child_frame_id)
+            .doubles(3 + 4 + 36 + 3 + 3 + 36).compile())
+    sec, nanosec = _stamp_parts(stamp)
+    return layout.pack(
+        sec, nanosec, *p, x, y, z, w, *pose_cov,
+        r00 * vx + r10 * vy + r20 * vz, r01 * vx + r11 * vy + r21 * vz,
+        r02 * vx + r12 * vy + r22 * vz, *ang, *twist_cov)
+
+
+_POSE_LAYOUTS: dict = {}
+
+
+def pose_to_cdr(stamp, position, orientation=(0.0, 0.0, 0.0, 1.0), *,
+                frame_id: str = WORLD_FRAME) -> bytes:
+    """Serialize what :func:`pose_to_msg` builds from the same arguments (same checks)."""
+    p = finite_vector('pose position', position)
+    q = _unit_quaternion('pose orientation', orientation)
+    layout = _POSE_LAYOUTS.get(frame_id)
+    if layout is None:
+        layout = _POSE_LAYOUTS[frame_id] = \
+            cdr.Layout().stamp().string(frame_id).doubles(7).compile()
+    return layout.pack(*_stamp_parts(stamp), *p.tolist(), *q.tolist())
+
+
+def float64_to_cdr(value: float) -> bytes:
+    """Serialize the std_msgs/Float64 of :func:`float64_msg` (a finite float)."""
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f'Float64 value {value!r} is not finite')
+    return _FLOAT64.pack(value)
