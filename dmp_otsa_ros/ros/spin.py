@@ -10,6 +10,7 @@ SingleThreadedExecutor (what ``rclpy.spin`` uses), ``rclpy.experimental.EventsEx
 
 from __future__ import annotations
 
+import concurrent.futures
 import os
 import sys
 import traceback
@@ -108,7 +109,9 @@ def run_node(factory: Callable[[], Built], name: str, args=None,
     under ``name`` and the status is :data:`EXIT_REFUSED` (1). Ctrl-C and an
     external shutdown end the spin normally (status 0), also when a callback that was
     still running (the multi-threaded executor) raises because the context is already
-    shut down: that is logged at INFO. An exception out of any
+    shut down: that is logged at INFO. The nodes are destroyed only after every
+    callback still running has returned (the multi-threaded executor's threads are
+    joined: rclpy 7.1 does not wait for them). An exception out of any
     callback is never silent: every node's ``on_fatal(exc)`` runs first if it has
     one (planner_node uses it to stop its setpoints and publish ABORTED), then the
     traceback is logged at FATAL naming the node and the callback, and the status
@@ -141,10 +144,26 @@ def run_node(factory: Callable[[], Built], name: str, args=None,
                 f'began ({exc})')
     finally:
         executor.shutdown()
+        _join_workers(executor)
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
     return status
+
+
+def _join_workers(executor) -> None:
+    """
+    Wait for the callbacks still running in a MultiThreadedExecutor's threads.
+
+    rclpy 7.1's ``Executor.shutdown`` does not wait for them (it tests the flag it
+    has just set), so the nodes would be destroyed, and the context shut down, under
+    a callback still running in a worker thread. A callback queued but not started
+    is cancelled. The pool is the executor's private ``_executor``; other executors
+    have none.
+    """
+    pool = getattr(executor, '_executor', None)
+    if isinstance(pool, concurrent.futures.ThreadPoolExecutor):
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _spin(executor) -> None:

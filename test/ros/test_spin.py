@@ -113,6 +113,37 @@ def test_every_executor_runs_the_node_and_reports_a_crash(executor, capfd):
     assert 'planner_node stopped: _Boom' in err and f'a bug under {executor}' in err
 
 
+def test_the_multi_threaded_executor_lets_a_running_callback_end_before_the_nodes_go():
+    """A callback still running ends before the nodes go (rclpy 7.1 does not wait for it)."""
+    import time
+
+    import rclpy
+    from rclpy.callback_groups import ReentrantCallbackGroup
+    from rclpy.node import Node
+    seen = {'running': False, 'destroyed_while_running': None, 'finished': False}
+
+    class Slow(Node):
+        def __init__(self):
+            super().__init__('slow_callback')
+            self.create_timer(0.01, self._once, callback_group=ReentrantCallbackGroup())
+            self._started = False
+
+        def _once(self):
+            if self._started:
+                return
+            self._started = seen['running'] = True
+            rclpy.try_shutdown()               # the shutdown comes while this one runs
+            time.sleep(0.5)
+            seen['running'], seen['finished'] = False, True
+
+        def destroy_node(self):
+            seen['destroyed_while_running'] = seen['running']
+            return super().destroy_node()
+
+    assert run_node(Slow, 'slow_callback', ['slow_callback', '--executor', 'multi']) == 0
+    assert seen['finished'] and seen['destroyed_while_running'] is False
+
+
 def test_executor_choice_reads_the_flag_then_the_environment(monkeypatch):
     monkeypatch.delenv(EXECUTOR_ENV, raising=False)
     assert executor_choice(['x']) == 'single'
