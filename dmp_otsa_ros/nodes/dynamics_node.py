@@ -66,7 +66,7 @@ from dmp_otsa_ros.core.frames import yaw_to_quat_xyzw
 from dmp_otsa_ros.core.supervisor import MAX_ABS_POSITION, MAX_SPEED
 from dmp_otsa_ros.nodes.dynamics_config import SPECS, config
 from dmp_otsa_ros.ros import qos
-from dmp_otsa_ros.ros.convert import ns_to_time, odometry_to_msg, pose_to_msg, setpoint_from_msg
+from dmp_otsa_ros.ros.convert import ns_to_time, odometry_to_cdr, pose_to_cdr, setpoint_from_cdr
 from dmp_otsa_ros.ros.diagnostics import attach_diagnostics
 from dmp_otsa_ros.ros.parameters import NodeParameters
 from dmp_otsa_ros.sim.world import SimWorld
@@ -99,7 +99,7 @@ class DynamicsNode(Node):
         self._pub_pose = self.create_publisher(PoseStamped, 'goal/pose', qos.SENSOR_QOS)
         self._pub_clock = self.create_publisher(ClockMsg, '/clock', CLOCK_QOS)
         self.create_subscription(MultiDOFJointTrajectory, 'planner/setpoint', self._on_setpoint,
-                                 qos.SETPOINT_QOS)
+                                 qos.SETPOINT_QOS, raw=True)
         self.create_subscription(Float64, 'planner/phase', self._on_phase, qos.TELEMETRY_QOS)
         self.create_subscription(String, 'planner/state', self._on_state, qos.STATE_SUB_QOS)
         self.create_service(Trigger, 'sim/reset', self._on_reset)
@@ -168,9 +168,9 @@ class DynamicsNode(Node):
 
     # -- inputs ---------------------------------------------------------------------------
 
-    def _on_setpoint(self, msg: MultiDOFJointTrajectory) -> None:
+    def _on_setpoint(self, raw: bytes) -> None:
         try:
-            sp = setpoint_from_msg(msg, frame_id=self.cfg['frame_id'])
+            sp = setpoint_from_cdr(raw, frame_id=self.cfg['frame_id'])
             _plausible(sp)
             if self._last_sp is not None and sp.stamp_ns < self._last_sp.stamp_ns:
                 raise ValueError(f'stamped {sp.stamp:.6f} s, before the last setpoint '
@@ -263,14 +263,14 @@ class DynamicsNode(Node):
             w.set_setpoint(w.controller.target_position, yaw=w.controller.target_yaw)
             self.get_logger().warning(f"no planner/setpoint for {c['setpoint_timeout']:g} s: "
                                       'holding the last setpoint position')
-        self._pub_odom.publish(odometry_to_msg(
+        self._pub_odom.publish(odometry_to_cdr(
             stamp, w.position, w.attitude_xyzw(), w.velocity, frame_id=c['frame_id'],
             child_frame_id=c['child_frame_id']))
         if w.time + 1e-9 >= self._pose_due:
             self._pose_due += 1.0 / self.scenario.measurement.rate_hz
             m = self.sensor.measure(w.time)
             if m is not None:
-                self._pub_pose.publish(pose_to_msg(
+                self._pub_pose.publish(pose_to_cdr(
                     stamp, m.position, yaw_to_quat_xyzw(m.yaw), frame_id=c['frame_id']))
         if self.on_tick is not None:
             self.on_tick(self, now_s)

@@ -18,6 +18,10 @@ heading); pose = the pad position and heading; twist = the pad velocity expresse
 in the pad frame (nav_msgs rule) and the yaw rate; covariances: position (m^2)
 and yaw (rad^2), velocity ((m/s)^2, rotated into the pad frame) and yaw rate.
 Roll and pitch are not estimated (the pad is taken as level): their variances are 0.
+
+Both topics cross rclpy as serialized bytes (``raw=True``, ``publish(bytes)``), read
+and written by :mod:`dmp_otsa_ros.ros.convert`'s ``*_cdr`` functions: the same
+messages on the wire, without building them in Python.
 """
 
 from __future__ import annotations
@@ -34,7 +38,7 @@ from dmp_otsa_ros.core.frames import yaw_to_quat_xyzw
 from dmp_otsa_ros.core.tracking import GoalTracker, TrackerParams
 from dmp_otsa_ros.nodes.goal_tracker_config import NODE_SPECS, SPECS
 from dmp_otsa_ros.ros import qos
-from dmp_otsa_ros.ros.convert import odometry_to_msg, pose_from_msg
+from dmp_otsa_ros.ros.convert import odometry_to_cdr, pose_from_cdr
 from dmp_otsa_ros.ros.diagnostics import attach_diagnostics
 from dmp_otsa_ros.ros.parameters import NodeParameters
 from dmp_otsa_ros.ros.spin import run_node
@@ -63,11 +67,11 @@ class GoalTrackerNode(Node):
         tracker_params, self._cfg = self._params.value
         self.tracker = GoalTracker(tracker_params)
         self._pub = self.create_publisher(Odometry, 'goal/odometry', qos.SENSOR_QOS)
-        self.create_subscription(PoseStamped, 'goal/pose', self._on_pose, qos.POSE_SUB_QOS)
+        self.create_subscription(PoseStamped, 'goal/pose', self._on_pose, qos.POSE_SUB_QOS,
+                                 raw=True)
         self.refused = 0          # poses refused before the filter (wrong frame, bad numbers)
         self._warned = {}         # reason -> (time of the last warning, poses since), >= 1 s
         self._publishing = False
-        self._msg = None          # the goal/odometry message, filled again every publish
         self._pose_cov, self._twist_cov = np.zeros((6, 6)), np.zeros((6, 6))
         self._timer = self.create_timer(1.0 / self._cfg['publish_rate_hz'], self._publish)
         diagnostics = TrackerDiagnostics(self.tracker)
@@ -78,9 +82,9 @@ class GoalTrackerNode(Node):
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _on_pose(self, msg: PoseStamped) -> None:
+    def _on_pose(self, raw: bytes) -> None:
         try:
-            pose = pose_from_msg(msg, frame_id=self._cfg['frame_id'])
+            pose = pose_from_cdr(raw, frame_id=self._cfg['frame_id'])
         except ValueError as exc:
             self.refused += 1
             self._warn('refused ' + ' '.join(str(exc).split()[:2]), f'goal/pose refused: {exc}')
@@ -119,14 +123,12 @@ class GoalTrackerNode(Node):
         if not self._publishing:
             self.get_logger().info('goal/odometry publishing: the pad is tracked')
             self._publishing = True
-        self._msg = odometry_to_msg(
+        self._pub.publish(odometry_to_cdr(
             now if now_s >= est.stamp else est.stamp, est.position,
             yaw_to_quat_xyzw(est.yaw), est.velocity, (0.0, 0.0, est.yaw_rate),
             pose_covariance=_block(est.position_cov, est.yaw_var, self._pose_cov),
             twist_covariance=_block(est.velocity_cov, est.yaw_rate_var, self._twist_cov),
-            frame_id=self._cfg['frame_id'], child_frame_id=self._cfg['child_frame_id'],
-            out=self._msg)
-        self._pub.publish(self._msg)
+            frame_id=self._cfg['frame_id'], child_frame_id=self._cfg['child_frame_id']))
 
     def _on_params(self, config, changed: set) -> None:
         self.tracker.params, cfg = config

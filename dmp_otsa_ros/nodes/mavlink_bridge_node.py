@@ -22,6 +22,11 @@ its own deadlines, so every call is answered):
     ``vehicle/land``: LAND mode.
 Parameters: :data:`dmp_otsa_ros.mavlink.config.BRIDGE_PARAM_SPECS`, with descriptors and
 ranges; the connection ones (:data:`Bridge.RESTART_ONLY`) are fixed at start-up.
+
+``planner/setpoint``, ``vehicle/mocap_pose`` and ``vehicle/odometry`` cross rclpy as
+serialized bytes (``raw=True``, ``publish(bytes)``), read and written by
+:mod:`dmp_otsa_ros.ros.convert`'s ``*_cdr`` functions: the same messages and the
+same checks, without building them in Python.
 """
 
 from __future__ import annotations
@@ -42,7 +47,7 @@ from dmp_otsa_ros.mavlink.config import BRIDGE_PARAM_SPECS, BridgeConfig
 from dmp_otsa_ros.mavlink.diagnostics import BridgeDiagnostics
 from dmp_otsa_ros.mavlink.setpoint import Setpoint
 from dmp_otsa_ros.ros import qos
-from dmp_otsa_ros.ros.convert import odometry_to_msg, pose_from_msg, setpoint_from_msg
+from dmp_otsa_ros.ros.convert import odometry_to_cdr, pose_from_cdr, setpoint_from_cdr
 from dmp_otsa_ros.ros.diagnostics import attach_diagnostics
 from dmp_otsa_ros.ros.parameters import NodeParameters, descriptor_from_spec
 from dmp_otsa_ros.ros.vehicle_status import (EVENT_QOS, EVENT_TOPIC, STATUS_TOPICS,
@@ -65,17 +70,16 @@ class MavlinkBridgeNode(Node):
                                       on_change=self._on_params)
         cfg = self._params.value
         self._pub_odom = self.create_publisher(Odometry, 'vehicle/odometry', qos.SENSOR_QOS)
-        self._odom = None            # the vehicle/odometry message, filled again each time
         self._pub_status = {topic: self.create_publisher(kind, topic, qos.STATE_PUB_QOS)
                             for topic, kind in STATUS_TOPICS.items()}
         self._pub_event = self.create_publisher(String, EVENT_TOPIC, EVENT_QOS)
         self.bridge = Bridge(cfg, on_odometry=self._publish_odometry,
                              on_status=self._publish_status, on_event=self._log_event)
         self.create_subscription(MultiDOFJointTrajectory, 'planner/setpoint', self._on_setpoint,
-                                 qos.SETPOINT_QOS)
+                                 qos.SETPOINT_QOS, raw=True)
         self.create_subscription(String, 'planner/state', self._on_state, qos.STATE_SUB_QOS)
         self.create_subscription(PoseStamped, 'vehicle/mocap_pose', self._on_mocap,
-                                 qos.SENSOR_QOS)
+                                 qos.SENSOR_QOS, raw=True)
         # A coroutine callback holds its group until it returns: in a group of their own the
         # waiting services do not hold up the tick (default group); reentrant, so vehicle/land
         # gets through while a take-off waits (it cancels the take-off).
@@ -114,11 +118,9 @@ class MavlinkBridgeNode(Node):
     def _publish_odometry(self, sample) -> None:
         cfg = self.bridge.config
         try:
-            self._odom = odometry_to_msg(
+            self._pub_odom.publish(odometry_to_cdr(
                 sample.stamp, sample.position, sample.orientation, sample.velocity,
-                sample.angular_body, frame_id=cfg.map_frame, child_frame_id=cfg.base_frame,
-                out=self._odom)
-            self._pub_odom.publish(self._odom)
+                sample.angular_body, frame_id=cfg.map_frame, child_frame_id=cfg.base_frame))
         except ValueError as exc:
             self.get_logger().warning(f'vehicle/odometry not published: {exc}',
                                       throttle_duration_sec=1.0)
@@ -139,9 +141,9 @@ class MavlinkBridgeNode(Node):
 
     # -- ROS side -------------------------------------------------------------------------
 
-    def _on_setpoint(self, msg: MultiDOFJointTrajectory) -> None:
+    def _on_setpoint(self, raw: bytes) -> None:
         try:
-            sp = setpoint_from_msg(msg, frame_id=self.bridge.config.map_frame)
+            sp = setpoint_from_cdr(raw, frame_id=self.bridge.config.map_frame)
         except ValueError as exc:
             self.bridge.counters.add('refused_malformed')
             self.get_logger().error(f'planner/setpoint refused: {exc}',
@@ -153,9 +155,9 @@ class MavlinkBridgeNode(Node):
     def _on_state(self, msg: String) -> None:
         self.bridge.on_planner_state(msg.data)
 
-    def _on_mocap(self, msg: PoseStamped) -> None:
+    def _on_mocap(self, raw: bytes) -> None:
         try:
-            pose = pose_from_msg(msg, frame_id=None)
+            pose = pose_from_cdr(raw, frame_id=None)
         except ValueError as exc:
             self.bridge.counters.add('dropped_mocap')
             self.get_logger().error(f'vehicle/mocap_pose dropped: {exc}',

@@ -33,6 +33,13 @@ time on the system clock): the same checks, in the same order, as a callback per
 message, one wake-up fewer per odometry message (100 a second at the default
 rates).
 
+The hot messages cross rclpy as their serialized bytes: the odometry is taken raw
+and read by :func:`~dmp_otsa_ros.ros.convert.odometry_state_from_cdr`, and the
+setpoint, phase and tau are published as the bytes of
+:func:`~dmp_otsa_ros.ros.convert.setpoint_to_cdr` and ``float64_to_cdr``, the same
+bytes rclpy would make of the messages. This skips building the Python messages
+and converting them to C (benchmarks/README.md).
+
 Failure: an exception in the tick (or, under :func:`~dmp_otsa_ros.ros.spin.run_node`,
 in any callback) stops the setpoints for good, publishes ABORTED and refuses
 ``planner/start``; run_node logs the traceback at FATAL and exits with status 2.
@@ -54,7 +61,7 @@ from dmp_otsa_ros.core.plan_view import PLAN_VIEW_SPECS
 from dmp_otsa_ros.core.supervisor import (SUPERVISOR_PARAM_SPECS, State, Supervisor,
                                           SupervisorParams)
 from dmp_otsa_ros.ros import qos
-from dmp_otsa_ros.ros.convert import (float64_msg, odometry_state_from_msg, setpoint_to_msg,
+from dmp_otsa_ros.ros.convert import (float64_to_cdr, odometry_state_from_cdr, setpoint_to_cdr,
                                       string_msg)
 from dmp_otsa_ros.ros.diagnostics import attach_diagnostics
 from dmp_otsa_ros.ros.parameters import NodeParameters
@@ -85,18 +92,16 @@ class PlannerNode(Node):
         self._pub_phase = self.create_publisher(Float64, 'planner/phase', qos.TELEMETRY_QOS)
         self._pub_tau = self.create_publisher(Float64, 'planner/tau', qos.TELEMETRY_QOS)
         self._odometry_in = (
-            (PolledSubscription(self, Odometry, 'vehicle/odometry', qos.POLLED_SENSOR_QOS),
-             self._on_vehicle),
-            (PolledSubscription(self, Odometry, 'goal/odometry', qos.POLLED_SENSOR_QOS),
-             self._on_goal))
+            (PolledSubscription(self, Odometry, 'vehicle/odometry', qos.POLLED_SENSOR_QOS,
+                                raw=True), self._on_vehicle),
+            (PolledSubscription(self, Odometry, 'goal/odometry', qos.POLLED_SENSOR_QOS,
+                                raw=True), self._on_goal))
         self.create_subscription(String, 'vehicle/mode', self._on_mode, qos.STATE_SUB_QOS)
         self.create_subscription(Bool, 'vehicle/guided', self._on_guided, qos.STATE_SUB_QOS)
         self.create_service(Trigger, 'planner/start', self._on_start)
         self.create_service(Trigger, 'planner/abort', self._on_abort)
         self._state_sent = None
         self.failed = None            # why the tick raised (no more setpoints), or None
-        self._setpoint = None         # the setpoint message, filled again every tick
-        self._phase, self._tau = Float64(), Float64()      # the same, planner/phase and tau
         self._rate = self.supervisor.planner_params.rate_hz
         self._timer = self.create_timer(1.0 / self._rate, self._tick)
         self.create_timer(1.0, self._publish_state)
@@ -124,15 +129,15 @@ class PlannerNode(Node):
         if taken:
             self._sync()
 
-    def _on_vehicle(self, msg: Odometry, now: float) -> None:
-        self._odometry(msg, now, 'vehicle/odometry', self.supervisor.on_vehicle)
+    def _on_vehicle(self, raw: bytes, now: float) -> None:
+        self._odometry(raw, now, 'vehicle/odometry', self.supervisor.on_vehicle)
 
-    def _on_goal(self, msg: Odometry, now: float) -> None:
-        self._odometry(msg, now, 'goal/odometry', self.supervisor.on_goal)
+    def _on_goal(self, raw: bytes, now: float) -> None:
+        self._odometry(raw, now, 'goal/odometry', self.supervisor.on_goal)
 
-    def _odometry(self, msg: Odometry, now: float, topic: str, sink) -> None:
+    def _odometry(self, raw: bytes, now: float, topic: str, sink) -> None:
         try:
-            data = odometry_state_from_msg(msg)
+            data = odometry_state_from_cdr(raw)
         except ValueError as exc:
             self.get_logger().warning(f'{topic} refused: {exc}', throttle_duration_sec=1.0)
             self.supervisor.on_bad_input(now, f'{topic}: {exc}')
@@ -213,12 +218,11 @@ class PlannerNode(Node):
         try:
             if tick.command is not None:
                 c = tick.command
-                self._setpoint = setpoint_to_msg(now, c.position, c.velocity,
-                                                 c.acceleration, c.yaw, out=self._setpoint)
-                self._pub_setpoint.publish(self._setpoint)
+                self._pub_setpoint.publish(setpoint_to_cdr(now, c.position, c.velocity,
+                                                           c.acceleration, c.yaw))
             if tick.s is not None:
-                self._pub_phase.publish(float64_msg(tick.s, out=self._phase))
-                self._pub_tau.publish(float64_msg(tick.tau, out=self._tau))
+                self._pub_phase.publish(float64_to_cdr(tick.s))
+                self._pub_tau.publish(float64_to_cdr(tick.tau))
         except ValueError as exc:   # never publish a non-finite number: hold instead
             self.supervisor.abort(now.nanoseconds * 1e-9, f'refused to publish: {exc}')
             self._sync()

@@ -39,9 +39,11 @@ __all__ = ['PolledSubscription']
 class PolledSubscription:
     """A subscription of ``node`` read by :meth:`take` only (see the module docstring)."""
 
-    def __init__(self, node: Node, msg_type, topic: str, qos_profile: QoSProfile):
+    def __init__(self, node: Node, msg_type, topic: str, qos_profile: QoSProfile, *,
+                 raw: bool = False):
         check_is_valid_msg_type(msg_type)      # also loads the type support
         self.msg_type = msg_type
+        self.raw = raw                         # take the serialized bytes, not the message
         self.depth = max(int(qos_profile.depth), 1)
         with node.handle:
             self._handle = _rclpy.Subscription(node.handle, msg_type, topic,
@@ -53,6 +55,7 @@ class PolledSubscription:
         """
         Return the queued messages, oldest first, as ``(message, arrival ns)``.
 
+        A message is its serialized ``bytes`` when the subscription is ``raw``.
         ``now_ns``: the node clock now. ``received``: the node clock is the system
         clock, so the middleware's reception time is the arrival (module
         docstring); else the arrival is ``now_ns``. At most ``depth`` messages
@@ -61,7 +64,7 @@ class PolledSubscription:
         out = []
         with self._handle:
             for _ in range(self.depth):
-                taken = self._handle.take_message(self.msg_type, False)
+                taken = self._handle.take_message(self.msg_type, self.raw)
                 if taken is None:
                     break
                 msg, info = taken
