@@ -436,9 +436,11 @@ def pose_from_msg(msg: PoseStamped, *, frame_id: Optional[str] = WORLD_FRAME) ->
 
 
 def _pose_data(sec: int, nanosec: int, frame_id: str, p, q) -> PoseData:
+    """Check the values of :func:`pose_from_msg` in floats (the numpy checks' texts)."""
+    p = _floats('pose position', p)
+    q = _unit_floats('pose orientation', q)
     return PoseData(stamp=sec + nanosec * 1e-9, stamp_ns=sec * _NS + nanosec, frame_id=frame_id,
-                    position=finite_vector('pose position', p),
-                    orientation=_unit_quaternion('pose orientation', q))
+                    position=np.array(p), orientation=np.array(q))
 
 
 # ------------------------------------------------------------------- setpoint
@@ -545,15 +547,16 @@ def setpoint_from_msg(msg: MultiDOFJointTrajectory, *,
 
 
 def _setpoint_data(sec: int, nanosec: int, p, q, v, a) -> Setpoint:
-    """Check the values of :func:`setpoint_from_msg` (after its shape checks)."""
-    p = finite_vector('setpoint position', p)
-    q = _unit_quaternion('setpoint rotation', q)
-    if abs(q[0]) > 1e-3 or abs(q[1]) > 1e-3:
-        raise ValueError(f'setpoint rotation = {q.tolist()} is not a pure yaw rotation')
-    v = finite_vector('setpoint velocity', v)
-    a = finite_vector('setpoint acceleration', a)
+    """Check the values of :func:`setpoint_from_msg` (after its shape checks), in floats."""
+    p = _floats('setpoint position', p)
+    x, y, z, w = _unit_floats('setpoint rotation', q)
+    if abs(x) > 1e-3 or abs(y) > 1e-3:
+        raise ValueError(f'setpoint rotation = {[x, y, z, w]} is not a pure yaw rotation')
+    v = _floats('setpoint velocity', v)
+    a = _floats('setpoint acceleration', a)
     return Setpoint(stamp=sec + nanosec * 1e-9, stamp_ns=sec * _NS + nanosec,
-                    position=p, velocity=v, acceleration=a, yaw=quat_xyzw_to_yaw(q))
+                    position=np.array(p), velocity=np.array(v), acceleration=np.array(a),
+                    yaw=math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
 
 
 # ---------------------------------------------------------------- std_msgs
