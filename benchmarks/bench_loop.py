@@ -83,6 +83,7 @@ def role_planner(args) -> dict:
     import rclpy
 
     from dmp_otsa_ros.nodes import planner_node
+    from dmp_otsa_ros.ros import cdr
 
     # (start mono ns, duration ns, state, DMP time before, after, thread CPU ns, node clock ns)
     ticks = []
@@ -112,7 +113,8 @@ def role_planner(args) -> dict:
     def stamped_vehicle(self, msg, *rest):
         t0, c0 = time.monotonic_ns(), time.thread_time_ns()
         on_vehicle(self, msg, *rest)
-        odom['stamp'] = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        sec, nanosec = cdr.Reader(msg).stamp()          # the planner takes the bytes
+        odom['stamp'] = sec * 1_000_000_000 + nanosec
         odom['used'] = False
         inputs['vehicle/odometry'].append((t0, time.thread_time_ns() - c0, in_tick[0]))
 
