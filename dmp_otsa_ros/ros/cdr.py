@@ -148,16 +148,6 @@ class Layout:
         self._slots += [value] * n if value is not None else [None] * n
         return self
 
-    def int32(self, value=None) -> 'Layout':
-        """Add an int32 to fill (``value`` None) or a constant uint32."""
-        if value is not None:
-            return self.count(value)
-        self._align(4)
-        self._fmt.append('i')
-        self._size += 4
-        self._slots.append(None)
-        return self
-
     def compile(self) -> 'Layout':
         """Fix the layout; :meth:`pack` may be called after this."""
         self._struct = struct.Struct(''.join(self._fmt))
