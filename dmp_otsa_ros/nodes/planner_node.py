@@ -117,10 +117,11 @@ class PlannerNode(Node):
 
     # -- inputs ---------------------------------------------------------------------------
 
-    def _take_odometry(self) -> None:
+    def _take_odometry(self, now=None) -> None:
         """Hand the supervisor every odometry message queued since the last call (doc)."""
         clock = self.get_clock()
-        now_ns, received = clock.now().nanoseconds, not clock.ros_time_is_active
+        now_ns = (now if now is not None else clock.now()).nanoseconds
+        received = not clock.ros_time_is_active
         taken = False
         for subscription, handler in self._odometry_in:
             for msg, arrival_ns in subscription.take(now_ns, received):
@@ -210,8 +211,8 @@ class PlannerNode(Node):
             self.get_logger().error(f'could not publish ABORTED after the failure: {exc}')
 
     def _tick_once(self) -> None:
-        self._take_odometry()
-        now = self.get_clock().now()
+        now = self.get_clock().now()          # the take and the tick share this time
+        self._take_odometry(now)
         tick = self.supervisor.tick(now.nanoseconds * 1e-9)
         self._log(tick.events)
         self._sync()

@@ -30,6 +30,7 @@ NaN never goes out on a topic.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any, Optional
@@ -235,18 +236,8 @@ def odometry_to_msg(stamp, position, orientation, velocity, angular_velocity=(0.
         ``publish()``, so reusing it is safe); every field is written.
 
     """
-    p = _floats('odometry position', position)
-    x, y, z, w = _unit_floats('odometry orientation', orientation)
-    vx, vy, vz = _floats('odometry velocity', velocity)
-    ang = _floats('odometry angular_velocity', angular_velocity)
-    pose_cov = None if pose_covariance is None else \
-        _covariance('odometry pose_covariance', pose_covariance)
-    twist_cov = None if twist_covariance is None else \
-        _covariance('odometry twist_covariance', twist_covariance)
-    # R(q) (frames.quat_xyzw_to_rotation) in floats; the twist is R^T v
-    r00, r01, r02 = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
-    r10, r11, r12 = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
-    r20, r21, r22 = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
+    p, q, lin, ang, pose_cov, twist_cov = _odometry_fields(
+        position, orientation, velocity, angular_velocity, pose_covariance, twist_covariance)
     msg = out if out is not None else Odometry()
     _set_stamp(msg.header, stamp)
     if msg.header.frame_id != frame_id:
@@ -257,23 +248,49 @@ def odometry_to_msg(stamp, position, orientation, velocity, angular_velocity=(0.
     t = pose.pose.position
     t.x, t.y, t.z = p
     o = pose.pose.orientation
-    o.x, o.y, o.z, o.w = x, y, z, w
-    lin = twist.twist.linear
-    lin.x = r00 * vx + r10 * vy + r20 * vz
-    lin.y = r01 * vx + r11 * vy + r21 * vz
-    lin.z = r02 * vx + r12 * vy + r22 * vz
+    o.x, o.y, o.z, o.w = q
+    v = twist.twist.linear
+    v.x, v.y, v.z = lin
     a = twist.twist.angular
     a.x, a.y, a.z = ang
     if pose_cov is not None:
-        pose.covariance[:] = pose_cov.ravel()
+        pose.covariance[:] = pose_cov
     elif out is not None:                 # else the new message's own zeros
         pose.covariance.fill(0.0)
     if twist_cov is not None:
-        j = _twist_rotation(np.array([[r00, r10, r20], [r01, r11, r21], [r02, r12, r22]]))
-        twist.covariance[:] = (j @ twist_cov @ j.T).ravel()
+        twist.covariance[:] = twist_cov
     elif out is not None:
         twist.covariance.fill(0.0)
     return msg
+
+
+def _odometry_fields(position, orientation, velocity, angular_velocity, pose_covariance,
+                     twist_covariance) -> tuple:
+    """
+    Check and convert what :func:`odometry_to_msg` writes (its ValueErrors name the field).
+
+    Return the position, the unit quaternion and the child-frame twist ``R(q)^T v`` and
+    angular velocity as float tuples, and the two covariances as (36,) arrays (the
+    twist's rotated like the twist) or None when not given.
+    """
+    p = _floats('odometry position', position)
+    x, y, z, w = _unit_floats('odometry orientation', orientation)
+    vx, vy, vz = _floats('odometry velocity', velocity)
+    ang = _floats('odometry angular_velocity', angular_velocity)
+    pose_cov = None if pose_covariance is None else \
+        _covariance('odometry pose_covariance', pose_covariance).ravel()
+    twist_cov = None if twist_covariance is None else \
+        _covariance('odometry twist_covariance', twist_covariance)
+    # R(q) (frames.quat_xyzw_to_rotation) in floats; the twist is R^T v
+    r00, r01, r02 = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
+    r10, r11, r12 = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
+    r20, r21, r22 = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
+    lin = (r00 * vx + r10 * vy + r20 * vz, r01 * vx + r11 * vy + r21 * vz,
+           r02 * vx + r12 * vy + r22 * vz)
+    if twist_cov is not None:
+        j = _twist_rotation(np.array([[r00, r10, r20], [r01, r11, r21], [r02, r12, r22]]))
+        twist_cov = (j @ twist_cov @ j.T).ravel()
+    return p, (x, y, z, w), lin, ang, pose_cov, twist_cov
 
 
 def _floats(name: str, value, size: int = 3) -> tuple:
@@ -736,17 +753,13 @@ def setpoint_from_cdr(data: bytes, *, frame_id: Optional[str] = WORLD_FRAME) -> 
     return _setpoint_data(sec, nanosec, tf[0:3], tf[3:7], v[0:3], a[0:3])
 
 
-_SETPOINT_LAYOUTS: dict = {}
-_ODOMETRY_LAYOUTS: dict = {}
 _ZEROS_36 = (0.0,) * 36
 _FLOAT64 = cdr.Layout().doubles(1).compile()
 
 
+@functools.lru_cache(maxsize=None)
 def _setpoint_layout(frame_id: str) -> cdr.Layout:
-    layout = _SETPOINT_LAYOUTS.get(frame_id)
-    if layout is None:
-        layout = _SETPOINT_LAYOUTS[frame_id] = (
-            cdr.Layout().stamp().string(frame_id)
+    return (cdr.Layout().stamp().string(frame_id)
             .count(1).string(BODY_FRAME)                 # joint_names
             .count(1)                                    # points
             .count(1).doubles(3).doubles(2, 0.0).doubles(2)       # transforms: yaw rotation
@@ -754,7 +767,17 @@ def _setpoint_layout(frame_id: str) -> cdr.Layout:
             .count(1).doubles(3).doubles(3, 0.0)         # accelerations
             .count(0).count(0)                           # time_from_start
             .compile())
-    return layout
+
+
+@functools.lru_cache(maxsize=None)
+def _odometry_layout(frame_id: str, child_frame_id: str) -> cdr.Layout:
+    return (cdr.Layout().stamp().string(frame_id).string(child_frame_id)
+            .doubles(3 + 4 + 36 + 3 + 3 + 36).compile())    # pose, cov, twist, cov
+
+
+@functools.lru_cache(maxsize=None)
+def _pose_layout(frame_id: str) -> cdr.Layout:
+    return cdr.Layout().stamp().string(frame_id).doubles(7).compile()
 
 
 def setpoint_to_cdr(stamp, position, velocity, acceleration, yaw: float, *,
@@ -770,36 +793,12 @@ def odometry_to_cdr(stamp, position, orientation, velocity, angular_velocity=(0.
                     *, pose_covariance=None, twist_covariance=None,
                     frame_id: str = WORLD_FRAME, child_frame_id: str = BODY_FRAME) -> bytes:
     """Serialize what :func:`odometry_to_msg` builds from the same arguments (same checks)."""
-    p = _floats('odometry position', position)
-    x, y, z, w = _unit_floats('odometry orientation', orientation)
-    vx, vy, vz = _floats('odometry velocity', velocity)
-    ang = _floats('odometry angular_velocity', angular_velocity)
-    pose_cov = _ZEROS_36 if pose_covariance is None else \
-        _covariance('odometry pose_covariance', pose_covariance).ravel().tolist()
-    twist_cov = None if twist_covariance is None else \
-        _covariance('odometry twist_covariance', twist_covariance)
-    r00, r01, r02 = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
-    r10, r11, r12 = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
-    r20, r21, r22 = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
-    if twist_cov is None:
-        twist_cov = _ZEROS_36
-    else:
-        j = _twist_rotation(np.array([[r00, r10, r20], [r01, r11, r21], [r02, r12, r22]]))
-        twist_cov = (j @ twist_cov @ j.T).ravel().tolist()
-    key = (frame_id, child_frame_id)
-    layout = _ODOMETRY_LAYOUTS.get(key)
-    if layout is None:
-        layout = _ODOMETRY_LAYOUTS[key] = (
-            cdr.Layout().stamp().string(frame_id).string(child_frame_id)
-            .doubles(3 + 4 + 36 + 3 + 3 + 36).compile())
-    sec, nanosec = _stamp_parts(stamp)
-    return layout.pack(
-        sec, nanosec, *p, x, y, z, w, *pose_cov,
-        r00 * vx + r10 * vy + r20 * vz, r01 * vx + r11 * vy + r21 * vz,
-        r02 * vx + r12 * vy + r22 * vz, *ang, *twist_cov)
-
-
-_POSE_LAYOUTS: dict = {}
+    p, q, lin, ang, pose_cov, twist_cov = _odometry_fields(
+        position, orientation, velocity, angular_velocity, pose_covariance, twist_covariance)
+    return _odometry_layout(frame_id, child_frame_id).pack(
+        *_stamp_parts(stamp), *p, *q,
+        *(_ZEROS_36 if pose_cov is None else pose_cov.tolist()), *lin, *ang,
+        *(_ZEROS_36 if twist_cov is None else twist_cov.tolist()))
 
 
 def pose_to_cdr(stamp, position, orientation=(0.0, 0.0, 0.0, 1.0), *,
@@ -807,11 +806,7 @@ def pose_to_cdr(stamp, position, orientation=(0.0, 0.0, 0.0, 1.0), *,
     """Serialize what :func:`pose_to_msg` builds from the same arguments (same checks)."""
     p = finite_vector('pose position', position)
     q = _unit_quaternion('pose orientation', orientation)
-    layout = _POSE_LAYOUTS.get(frame_id)
-    if layout is None:
-        layout = _POSE_LAYOUTS[frame_id] = \
-            cdr.Layout().stamp().string(frame_id).doubles(7).compile()
-    return layout.pack(*_stamp_parts(stamp), *p.tolist(), *q.tolist())
+    return _pose_layout(frame_id).pack(*_stamp_parts(stamp), *p.tolist(), *q.tolist())
 
 
 def float64_to_cdr(value: float) -> bytes:
