@@ -98,7 +98,12 @@ def test_companion_runs_the_three_nodes_with_their_parameter_files(executor, pee
                 (probe.states, len(probe.odometry), len(probe.goal), probe.guided)
             assert probe.goal[-1].child_frame_id == 'landing_pad'
             # and they work together: the maneuver's setpoints reach the autopilot
-            response = graph.call(probe, 'planner/start', timeout=20.0)
+            # the planner hears vehicle/guided on its own subscription, maybe after the probe
+            for _ in range(50):
+                response = graph.call(probe, 'planner/start', timeout=20.0)
+                if response.success or 'vehicle/guided false' not in response.message:
+                    break
+                graph.spin_for(0.2)
             assert response.success, response.message
             assert graph.spin_until(lambda: 'LANDING' in probe.states and len(peer.setpoints)
                                     >= 10, 20.0), (probe.states, len(peer.setpoints))
