@@ -12,9 +12,7 @@ from __future__ import annotations
 
 import concurrent.futures
 import os
-import signal
 import sys
-import threading
 import traceback
 from typing import Callable, List, Optional, Sequence, Tuple, Type, Union
 
@@ -22,7 +20,6 @@ import rclpy
 from rclpy.executors import (ExternalShutdownException, MultiThreadedExecutor,
                              SingleThreadedExecutor)
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
 
 __all__ = ['run_node', 'callback_name', 'make_executor', 'executor_choice', 'EXECUTORS',
            'EXECUTOR_ENV', 'EXIT_REFUSED', 'EXIT_CRASHED']
@@ -120,7 +117,7 @@ def run_node(factory: Callable[[], Built], name: str, args=None,
     traceback is logged at FATAL naming the node and the callback, and the status
     is :data:`EXIT_CRASHED` (2).
     """
-    rclpy.init(args=args, signal_handler_options=_signal_options())
+    rclpy.init(args=args)
     try:
         kind = executor_choice(args, executor)
         built = factory()
@@ -131,7 +128,6 @@ def run_node(factory: Callable[[], Built], name: str, args=None,
     nodes: List[Node] = [built] if isinstance(built, Node) else list(built)
     status = 0
     executor = make_executor(kind)
-    previous = _stop_on_signals()
     try:
         for node in nodes:
             executor.add_node(node)
@@ -152,44 +148,7 @@ def run_node(factory: Callable[[], Built], name: str, args=None,
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
-        _restore_signals(previous)
     return status
-
-
-def _on_main_thread() -> bool:
-    return threading.current_thread() is threading.main_thread()
-
-
-def _signal_options():
-    """
-    Keep rclpy's own SIGINT / SIGTERM handlers out when run_node can install its own.
-
-    rclpy 7.1's handlers run in a C++ thread that triggers every executor's guard
-    condition. In `companion`, with its faster callbacks, Ctrl-C sometimes reached an
-    executor while it was being torn down: a SIGSEGV in ``rcl_trigger_guard_condition``,
-    seen in a core dump. :func:`_stop_on_signals` ends the spin from the main
-    thread instead.
-    """
-    return SignalHandlerOptions.NO if _on_main_thread() else None
-
-
-def _stop_on_signals() -> dict:
-    """
-    Make SIGINT and SIGTERM raise KeyboardInterrupt in the main thread (ends the spin).
-
-    Return the handlers they had, for :func:`_restore_signals`.
-    """
-    if not _on_main_thread():
-        return {}
-
-    def stop(signum, frame):
-        raise KeyboardInterrupt(signal.Signals(signum).name)
-    return {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
-
-
-def _restore_signals(previous: dict) -> None:
-    for sig, handler in previous.items():
-        signal.signal(sig, handler)
 
 
 def _join_workers(executor) -> None:

@@ -1,12 +1,5 @@
 """run_node and planner_node when a callback raises: loud, non-zero, and safe."""
 
-import os
-import signal
-import subprocess
-import sys
-import time
-from pathlib import Path
-
 import pytest
 from helpers import Graph, Recorder, World
 from rclpy.parameter import Parameter
@@ -122,6 +115,7 @@ def test_every_executor_runs_the_node_and_reports_a_crash(executor, capfd):
 
 def test_the_multi_threaded_executor_lets_a_running_callback_end_before_the_nodes_go():
     """A callback still running ends before the nodes go (rclpy 7.1 does not wait for it)."""
+    import time
 
     import rclpy
     from rclpy.callback_groups import ReentrantCallbackGroup
@@ -148,32 +142,6 @@ def test_the_multi_threaded_executor_lets_a_running_callback_end_before_the_node
 
     assert run_node(Slow, 'slow_callback', ['slow_callback', '--executor', 'multi']) == 0
     assert seen['finished'] and seen['destroyed_while_running'] is False
-
-
-@pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM])
-def test_a_node_process_ends_cleanly_on_sigint_and_sigterm(signum):
-    """run_node's own handlers (not rclpy's C++ signal thread) end the spin: exit 0."""
-    root = Path(__file__).resolve().parents[2]
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
-        [str(root)] + [p for p in [os.environ.get('PYTHONPATH')] if p]))
-    proc = subprocess.Popen([sys.executable, '-m', 'dmp_otsa_ros.nodes.planner_node'],
-                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-    try:
-        lines = []
-        for line in proc.stdout:                     # wait for its ready line
-            lines.append(line.decode(errors='replace'))
-            if 'ready:' in lines[-1]:
-                break
-        assert any('ready:' in x for x in lines), ''.join(lines)
-        time.sleep(0.3)                             # its timers running
-        proc.send_signal(signum)
-        status = proc.wait(timeout=30.0)
-        out = ''.join(lines) + proc.stdout.read().decode(errors='replace')
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert status == 0, out[-2000:]
-    assert 'Traceback' not in out, out[-2000:]
 
 
 def test_executor_choice_reads_the_flag_then_the_environment(monkeypatch):
